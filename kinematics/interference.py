@@ -1,0 +1,488 @@
+"""Batched link-interference check (paper Sections 4 and 8, problem 1).
+
+For N configurations q (N, 10) (:data:`kinematics.params.Q_FIELDS`, SI) the kernel gives,
+per configuration: whether any checked pair collides (clearance ≤ 0, eq. 33/35: the
+capsules touch or overlap), the set of colliding pairs (bit mask), the minimum clearance
+(segment distance minus the two radii; negative = penetration depth along the closest
+points) and the pair that attains it.
+
+Exactness with pruning: a pair is skipped only when a lower bound of its clearance (from
+the bounding spheres of the two segments, or the midpoint-to-box distance) proves it can
+neither collide nor be the minimum; otherwise its exact distance is computed
+(:mod:`kinematics.segments`). The pair with the smallest bound is evaluated first, which
+makes the second pass prune almost everything.
+
+Everything is computed in the tripod's frame 1, where the turntable is axis-aligned: the
+four serial points are moved into it (cheaper than moving the eight tripod points out);
+obstacle boxes are axis-aligned in frame 0, so obstacle pairs use frame-0 copies.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from . import model as M
+from .params import N_Q, Q_FIELDS
+from .segments import (
+    closest_parameters,
+    inverse_or_zero,
+    point_box_distance,
+    segment_box,
+    segment_segment,
+)
+from .serial import place_planar, planar_points_from_sincos
+from .sincos import sincos
+from .tripod import to_frame0, to_frame1, tripod_points_from_sincos
+
+log = logging.getLogger(__name__)
+
+_CHUNK = 64  # configurations per vectorised chunk
+_BLOCKS = 64  # parallel work items (≥ threads, for load balance)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _pt(a, k):
+    return (a[k, 0], a[k, 1], a[k, 2])
+
+
+@njit(cache=True, error_model="numpy")
+def _pair_exact(p, pairs, kind, ends, pts1, pts0, radii, g, obst):
+    """Exact clearance of pair p: (clearance, s, t) — t unused for boxes."""
+    a = pairs[p, 0]
+    b = pairs[p, 1]
+    k = kind[p]
+    if k == M.KIND_CAPSULE:
+        d, s, t = segment_segment(
+            _pt(pts1, ends[a, 0]), _pt(pts1, ends[a, 1]),
+            _pt(pts1, ends[b, 0]), _pt(pts1, ends[b, 1]),
+        )  # fmt: skip
+        return d - radii[a] - radii[b], s, t
+    if k == M.KIND_TURNTABLE:
+        lo = (g[M.G_TT_LO], g[M.G_TT_LO + 1], g[M.G_TT_LO + 2])
+        hi = (g[M.G_TT_HI], g[M.G_TT_HI + 1], g[M.G_TT_HI + 2])
+        d, s = segment_box(_pt(pts1, ends[a, 0]), _pt(pts1, ends[a, 1]), lo, hi)
+        return d - radii[a], s, 0.0
+    j = b - M.TURNTABLE - 1
+    lo = (obst[j, 0], obst[j, 1], obst[j, 2])
+    hi = (obst[j, 3], obst[j, 4], obst[j, 5])
+    d, s = segment_box(_pt(pts0, ends[a, 0]), _pt(pts0, ends[a, 1]), lo, hi)
+    return d - radii[a], s, 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _put(P, k, i, p):
+    P[k, 0, i] = p[0]
+    P[k, 1, i] = p[1]
+    P[k, 2, i] = p[2]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _put_sincos(sc, k, i, x):
+    sn, cs = sincos(x)
+    sc[0, k, i] = sn
+    sc[1, k, i] = cs
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _chunk_points(q, i0, m, g, sc, P, P0, need0):
+    """Joint points of configurations i0..i0+m-1 into P (12, 3, C) (frame 1) and, if
+    need0, P0 (frame 0). sc (2, 7, C) receives sin/cos of ψ, θ, φ, λ+offset, θ1, θ1+θ2,
+    θ1+θ2+θ3 (vectorised, :func:`kinematics.sincos.sincos`). Written without loops over
+    tuples so that LLVM vectorises over the configurations."""
+    # a view starting at row 0: loop indices are then provably >= 0, so numba's
+    # negative-index wraparound folds away and LLVM vectorises the loops
+    qc = q[i0 : i0 + m]
+    off = g[M.G_OFF]
+    for i in range(m):
+        row = i
+        t12 = qc[row, 4] + qc[row, 5]
+        _put_sincos(sc, 0, i, qc[row, 1])
+        _put_sincos(sc, 1, i, qc[row, 2])
+        _put_sincos(sc, 2, i, qc[row, 3])
+        _put_sincos(sc, 3, i, qc[row, 9] + off)
+        _put_sincos(sc, 4, i, qc[row, 4])
+        _put_sincos(sc, 5, i, t12)
+        _put_sincos(sc, 6, i, t12 + qc[row, 6])
+    r = g[M.G_r]
+    R = g[M.G_R]
+    h = g[M.G_h]
+    x0 = g[M.G_X0]
+    y0 = g[M.G_Y0]
+    for i in range(m):
+        row = i
+        tp = tripod_points_from_sincos(
+            qc[row, 0], sc[0, 0, i], sc[1, 0, i], sc[0, 1, i], sc[1, 1, i], r, R, h
+        )
+        sphi = sc[0, 2, i]
+        cphi = sc[1, 2, i]
+        f = planar_points_from_sincos(
+            sc[1, 4, i], sc[0, 4, i], sc[1, 5, i], sc[0, 5, i], sc[1, 6, i], sc[0, 6, i],
+            g[M.G_S1], g[M.G_S2], g[M.G_S3],
+        )  # fmt: skip
+        sp = place_planar(f, qc[row, 7], qc[row, 8], g[M.G_ZA], sc[1, 3, i], sc[0, 3, i])
+        _put(P, 0, i, tp[0])
+        _put(P, 1, i, tp[1])
+        _put(P, 2, i, tp[2])
+        _put(P, 3, i, tp[3])
+        _put(P, 4, i, tp[4])
+        _put(P, 5, i, tp[5])
+        _put(P, 6, i, tp[6])
+        _put(P, 7, i, tp[7])
+        _put(P, 8, i, to_frame1(sp[0], cphi, sphi, x0, y0))
+        _put(P, 9, i, to_frame1(sp[1], cphi, sphi, x0, y0))
+        _put(P, 10, i, to_frame1(sp[2], cphi, sphi, x0, y0))
+        _put(P, 11, i, to_frame1(sp[3], cphi, sphi, x0, y0))
+    if need0:  # obstacles are axis-aligned in frame 0
+        for i in range(m):
+            sphi = sc[0, 2, i]
+            cphi = sc[1, 2, i]
+            for k in range(12):
+                p = to_frame0((P[k, 0, i], P[k, 1, i], P[k, 2, i]), cphi, sphi, x0, y0)
+                P0[k, 0, i] = p[0]
+                P0[k, 1, i] = p[1]
+                P0[k, 2, i] = p[2]
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _check_kernel(
+    q, g, radii, pairs, kind, pclass, class_rsum, ends, obst, collide, mask, clearance, min_pair
+):
+    """Batched check: blocks of chunks in parallel (numba prange), see :func:`_check_block`."""
+    n_chunks = (q.shape[0] + _CHUNK - 1) // _CHUNK
+    n_blocks = min(n_chunks, _BLOCKS)
+    for blk in prange(n_blocks):
+        _check_block(
+            q, (n_chunks * blk) // n_blocks, (n_chunks * (blk + 1)) // n_blocks, g, radii, pairs,
+            kind, pclass, class_rsum, ends, obst, collide, mask, clearance, min_pair,
+        )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _check_block(
+    q, c0, c1, g, radii, pairs, kind, pclass, class_rsum, ends, obst, collide, mask, clearance,
+    min_pair,
+):  # fmt: skip
+    """Chunks c0..c1-1 of _CHUNK configurations. Every stage is a loop over a full chunk
+    that LLVM vectorises: sin/cos, joint points, link vectors, each capsule pair exactly
+    (squared distance; one square root per radius class at the end), each box pair (skipped
+    for the whole chunk when its lower bound proves it can neither collide nor be the
+    minimum in any of the chunk's configurations).
+
+    Vectorisation needs (i) scratch allocated here, so LLVM knows it aliases nothing,
+    (ii) loops over a constant trip count from index 0 (a short last chunk is padded with
+    copies of its last row), so numba's negative-index wraparound folds away.
+    """
+    n = q.shape[0]
+    n_pairs = pairs.shape[0]
+    n_links = M.N_LINKS
+    n_cls = class_rsum.shape[0]
+    words = mask.shape[1]
+    need0 = obst.shape[0] > 0
+    sc = np.empty((2, 7, _CHUNK))
+    P = np.empty((12, 3, _CHUNK))
+    P0 = np.empty((12, 3, _CHUNK))
+    D = np.empty((n_links, 3, _CHUNK))
+    A = np.empty((n_links, _CHUNK))
+    IA = np.empty((n_links, _CHUNK))
+    bd2 = np.empty((n_cls, _CHUNK))
+    bp2 = np.empty((n_cls, _CHUNK), dtype=np.int32)
+    best = np.empty(_CHUNK)
+    bestp = np.empty(_CHUNK, dtype=np.int32)
+    msk = np.empty((words, _CHUNK), dtype=np.uint64)
+    qb = np.empty((_CHUNK, q.shape[1]))
+    for c in range(c0, c1):
+        i0 = c * _CHUNK
+        m = min(_CHUNK, n - i0)
+        if m == _CHUNK:
+            src = q[i0 : i0 + _CHUNK]
+        else:
+            for i in range(_CHUNK):
+                qb[i, :] = q[i0 + min(i, m - 1), :]
+            src = qb
+        bd2[:, :] = np.inf
+        bp2[:, :] = -1
+        msk[:, :] = 0
+        _chunk_points(src, 0, _CHUNK, g, sc, P, P0, need0)
+        for L in range(n_links):
+            e0 = ends[L, 0]
+            e1 = ends[L, 1]
+            for i in range(_CHUNK):
+                dx = P[e1, 0, i] - P[e0, 0, i]
+                dy = P[e1, 1, i] - P[e0, 1, i]
+                dz = P[e1, 2, i] - P[e0, 2, i]
+                D[L, 0, i] = dx
+                D[L, 1, i] = dy
+                D[L, 2, i] = dz
+                aa = dx * dx + dy * dy + dz * dz
+                A[L, i] = aa
+                IA[L, i] = inverse_or_zero(aa)
+        # capsule pairs: exact squared distances
+        for p in range(n_pairs):
+            if kind[p] != M.KIND_CAPSULE:
+                continue
+            la = pairs[p, 0]
+            lb = pairs[p, 1]
+            pa = ends[la, 0]
+            pb = ends[lb, 0]
+            k = pclass[p]
+            r2 = class_rsum[k] * class_rsum[k]
+            w = p >> 6
+            bit = np.uint64(1) << np.uint64(p & 63)
+            pp = np.int32(p)
+            for i in range(_CHUNK):
+                rx = P[pa, 0, i] - P[pb, 0, i]
+                ry = P[pa, 1, i] - P[pb, 1, i]
+                rz = P[pa, 2, i] - P[pb, 2, i]
+                d1x = D[la, 0, i]
+                d1y = D[la, 1, i]
+                d1z = D[la, 2, i]
+                d2x = D[lb, 0, i]
+                d2y = D[lb, 1, i]
+                d2z = D[lb, 2, i]
+                s, t = closest_parameters(
+                    rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, A[la, i], A[lb, i],
+                    IA[la, i], IA[lb, i],
+                )  # fmt: skip
+                ex = rx + s * d1x - t * d2x
+                ey = ry + s * d1y - t * d2y
+                ez = rz + s * d1z - t * d2z
+                d2 = ex * ex + ey * ey + ez * ez
+                better = d2 < bd2[k, i]
+                bd2[k, i] = d2 if better else bd2[k, i]
+                bp2[k, i] = pp if better else bp2[k, i]
+                msk[w, i] = (msk[w, i] | bit) if d2 <= r2 else msk[w, i]
+        for i in range(_CHUNK):
+            best[i] = np.inf
+            bestp[i] = -1
+        for k in range(n_cls):
+            rs = class_rsum[k]
+            for i in range(_CHUNK):
+                cl = math.sqrt(bd2[k, i]) - rs
+                better = cl < best[i]
+                best[i] = cl if better else best[i]
+                bestp[i] = bp2[k, i] if better else bestp[i]
+        # box pairs: prune the whole chunk from a midpoint bound, else exact
+        for p in range(n_pairs):
+            kd = kind[p]
+            if kd == M.KIND_CAPSULE:
+                continue
+            la = pairs[p, 0]
+            e0 = ends[la, 0]
+            e1 = ends[la, 1]
+            ra = radii[la]
+            if kd == M.KIND_TURNTABLE:
+                lo = (g[M.G_TT_LO], g[M.G_TT_LO + 1], g[M.G_TT_LO + 2])
+                hi = (g[M.G_TT_HI], g[M.G_TT_HI + 1], g[M.G_TT_HI + 2])
+                Q = P
+            else:
+                j = pairs[p, 1] - M.TURNTABLE - 1
+                lo = (obst[j, 0], obst[j, 1], obst[j, 2])
+                hi = (obst[j, 3], obst[j, 4], obst[j, 5])
+                Q = P0
+            needed = 0
+            for i in range(_CHUNK):
+                mid = (
+                    0.5 * (Q[e0, 0, i] + Q[e1, 0, i]),
+                    0.5 * (Q[e0, 1, i] + Q[e1, 1, i]),
+                    0.5 * (Q[e0, 2, i] + Q[e1, 2, i]),
+                )
+                lbd = point_box_distance(mid, lo, hi) - 0.5 * math.sqrt(A[la, i]) - ra
+                needed += 1 if lbd <= max(best[i], 0.0) else 0
+            if needed == 0:
+                continue
+            w = p >> 6
+            bit = np.uint64(1) << np.uint64(p & 63)
+            pp = np.int32(p)
+            for i in range(_CHUNK):
+                d, _ = segment_box(
+                    (Q[e0, 0, i], Q[e0, 1, i], Q[e0, 2, i]),
+                    (Q[e1, 0, i], Q[e1, 1, i], Q[e1, 2, i]),
+                    lo,
+                    hi,
+                )
+                cl = d - ra
+                better = cl < best[i]
+                best[i] = cl if better else best[i]
+                bestp[i] = pp if better else bestp[i]
+                msk[w, i] = (msk[w, i] | bit) if cl <= 0.0 else msk[w, i]
+        for i in range(m):
+            row = i0 + i
+            hit = False
+            for w in range(words):
+                mask[row, w] = msk[w, i]
+                hit = hit or msk[w, i] != 0
+            collide[row] = hit
+            clearance[row] = best[i]
+            min_pair[row] = bestp[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _detail_kernel(q, g, radii, pairs, kind, ends, obst, clear, closest):
+    """All pairs exactly, with closest points in frame 0: clear (N, P), closest (N, P, 2, 3)."""
+    sc = np.empty((2, 7, 1))
+    P = np.empty((12, 3, 1))
+    P0 = np.empty((12, 3, 1))
+    c_tt = np.empty(3)
+    for i in range(q.shape[0]):
+        _chunk_points(q, i, 1, g, sc, P, P0, True)
+        pts1 = P[:, :, 0]
+        pts0 = P0[:, :, 0]
+        sphi = sc[0, 2, 0]
+        cphi = sc[1, 2, 0]
+        for p in range(pairs.shape[0]):
+            cl, s, t = _pair_exact(p, pairs, kind, ends, pts1, pts0, radii, g, obst)
+            clear[i, p] = cl
+            a = pairs[p, 0]
+            b = pairs[p, 1]
+            a0 = _pt(pts0, ends[a, 0])
+            a1 = _pt(pts0, ends[a, 1])
+            for j in range(3):
+                closest[i, p, 0, j] = a0[j] + s * (a1[j] - a0[j])
+            if kind[p] == M.KIND_CAPSULE:
+                b0 = _pt(pts0, ends[b, 0])
+                b1 = _pt(pts0, ends[b, 1])
+                for j in range(3):
+                    closest[i, p, 1, j] = b0[j] + t * (b1[j] - b0[j])
+            elif kind[p] == M.KIND_TURNTABLE:
+                e0 = _pt(pts1, ends[a, 0])
+                e1 = _pt(pts1, ends[a, 1])
+                for j in range(3):
+                    x = e0[j] + s * (e1[j] - e0[j])
+                    c_tt[j] = min(max(x, g[M.G_TT_LO + j]), g[M.G_TT_HI + j])
+                w = to_frame0((c_tt[0], c_tt[1], c_tt[2]), cphi, sphi, g[M.G_X0], g[M.G_Y0])
+                for j in range(3):
+                    closest[i, p, 1, j] = w[j]
+            else:
+                jj = b - M.TURNTABLE - 1
+                for j in range(3):
+                    x = closest[i, p, 0, j]
+                    closest[i, p, 1, j] = min(max(x, obst[jj, j]), obst[jj, 3 + j])
+
+
+def validate_configurations(q) -> np.ndarray:
+    """(N, 10) contiguous float64 copy/view of q; raises ValueError naming the bad field."""
+    q = np.asarray(q, dtype=np.float64)
+    if q.ndim == 1:
+        q = q[None, :]
+    if q.ndim != 2 or q.shape[1] != N_Q:
+        raise ValueError(f"configurations: expected shape (N, {N_Q}) with columns {Q_FIELDS}")
+    bad = ~np.isfinite(q)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise ValueError(
+            f"configurations: row {row}, field {Q_FIELDS[col]!r} = {q[row, col]!r} is not finite"
+        )
+    return np.ascontiguousarray(q)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-configuration interference verdicts (arrays of length N)."""
+
+    collide: np.ndarray  # (N,) bool
+    mask: np.ndarray  # (N, W) uint64, bit p of word p//64 set if pair p collides
+    clearance: np.ndarray  # (N,) float64 [m], min over pairs of distance - radii
+    min_pair: np.ndarray  # (N,) int32 index of the pair attaining it
+
+    def colliding_pairs(self, i: int) -> list[int]:
+        """Pair indices colliding in configuration i."""
+        out = []
+        for w, word in enumerate(self.mask[i]):
+            word = int(word)
+            while word:
+                b = (word & -word).bit_length() - 1
+                out.append(w * 64 + b)
+                word &= word - 1
+        return out
+
+
+def check_batch(model: M.CellModel, q, *, threads: int | None = None) -> BatchResult:
+    """Interference of N configurations q (N, 10) (SI) in parallel (numba prange).
+
+    ``threads`` limits the numba thread count for this call (benchmarks).
+    """
+    q = validate_configurations(q)
+    n = q.shape[0]
+    words = max(1, (model.n_pairs + 63) // 64)
+    collide = np.empty(n, dtype=np.bool_)
+    mask = np.empty((n, words), dtype=np.uint64)
+    clearance = np.empty(n)
+    min_pair = np.empty(n, dtype=np.int32)
+    old = numba.get_num_threads()
+    if threads is not None:
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        _check_kernel(
+            q, model.geom, model.radii, model.pairs, model.pair_kind, model.pair_class,
+            model.class_rsum, M.LINK_ENDPOINTS, model.obstacles, collide, mask, clearance,
+            min_pair,
+        )  # fmt: skip
+    finally:
+        numba.set_num_threads(old)
+    return BatchResult(collide, mask, clearance, min_pair)
+
+
+@dataclass(frozen=True)
+class PairReport:
+    """Every checked pair of one configuration: for the CLI, the viewer and tests."""
+
+    names: list[str]
+    clearance: np.ndarray  # (P,) [m]
+    closest: np.ndarray  # (P, 2, 3) closest points in frame 0 [m]
+    pairs: np.ndarray  # (P, 2) body indices
+
+    @property
+    def colliding(self) -> list[int]:
+        return [int(p) for p in np.flatnonzero(self.clearance <= 0.0)]
+
+    @property
+    def min_index(self) -> int:
+        return int(np.argmin(self.clearance))
+
+
+def check_detail(model: M.CellModel, q) -> list[PairReport]:
+    """All pairs of each configuration exactly (no pruning), with closest points."""
+    q = validate_configurations(q)
+    clear = np.empty((q.shape[0], model.n_pairs))
+    closest = np.empty((q.shape[0], model.n_pairs, 2, 3))
+    _detail_kernel(
+        q, model.geom, model.radii, model.pairs, model.pair_kind, M.LINK_ENDPOINTS,
+        model.obstacles, clear, closest,
+    )  # fmt: skip
+    names = model.pair_names()
+    return [PairReport(names, clear[i], closest[i], model.pairs) for i in range(q.shape[0])]
+
+
+def link_segments(model: M.CellModel, q) -> np.ndarray:
+    """Capsule axes of every link in frame 0: (N, 13, 2, 3) [m] (:data:`LINK_NAMES` order)."""
+    q = validate_configurations(q)
+    out = np.empty((q.shape[0], M.N_LINKS, 2, 3))
+    _segments_kernel(q, model.geom, M.LINK_ENDPOINTS, out)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _segments_kernel(q, g, ends, out):
+    sc = np.empty((2, 7, 1))
+    P = np.empty((12, 3, 1))
+    P0 = np.empty((12, 3, 1))
+    for i in range(q.shape[0]):
+        _chunk_points(q, i, 1, g, sc, P, P0, True)
+        for L in range(ends.shape[0]):
+            for e in range(2):
+                for j in range(3):
+                    out[i, L, e, j] = P0[ends[L, e], j, 0]
+
+
+def warm_up(model: M.CellModel) -> None:
+    """Compile (or load from cache) every kernel so the first real call does not stall."""
+    q = model.scene.pose.as_array()[None, :]
+    check_batch(model, q)
+    check_detail(model, q)
+    link_segments(model, q)

@@ -1,0 +1,222 @@
+"""Exact minimum distances: segment–segment and segment–box (float64, ``@njit``).
+
+Segment–segment uses the closed-form closest-points method for the convex quadratic
+|P(s) - Q(t)|², (s, t) ∈ [0, 1]² (Lumelsky 1985, in the form of Ericson, *Real-Time
+Collision Detection* §5.1.9): the unconstrained minimiser along s, clamped, then the
+optimal t for it, clamped, then s re-optimised for a clamped t. It is not the paper's
+rotate-and-project method (Section 4), which divides by coordinate differences and fails
+for axis-parallel, parallel and zero-length segments.
+
+Robustness: zero-length segments are points; parallel or nearly parallel segments
+(ac - b² ≤ 1e-14·a·c, i.e. angle below ~1e-7 rad) take s = 0 and then the same clamping
+steps. For any s the optimal-t/clamping steps give a feasible pair whose distance
+exceeds the minimum by at most the variation of the distance along the near-flat valley,
+≤ a·sin²γ/(2d); at the threshold that is < 1e-9 mm for metre-long links at the
+collision distance. The distance is always recomputed from the two closest points, never
+from the quadratic's coefficients (which cancel catastrophically).
+
+Segment–box: the squared distance from P(t) to an axis-aligned box is a convex
+piecewise-quadratic function of t with at most 6 breakpoints (where a coordinate crosses
+a slab face); the piece holding the minimiser is found from the slope's sign at the
+breakpoints and minimised in closed form.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_PARALLEL_EPS = 1e-14  # relative threshold on a·c - b² (sin²γ)
+_DEGENERATE = 1e-30  # squared length [m²] below which a segment is a point
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _clamp01(x):
+    return min(max(x, 0.0), 1.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def inverse_or_zero(a):
+    """1/a for a squared length a [m²], 0 for a degenerate (point) segment."""
+    return 1.0 / a if a > _DEGENERATE else 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def closest_parameters(rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inv_a, inv_e):
+    """Closest-point parameters (s, t) of P(s) = p0 + s·d1, Q(t) = q0 + t·d2.
+
+    r = p0 - q0, a = |d1|², e = |d2|² and their guarded inverses (precomputed per link by
+    the batched kernel). Branch-free (selects only) so that loops over configurations
+    vectorise.
+    """
+    b = d1x * d2x + d1y * d2y + d1z * d2z
+    c = d1x * rx + d1y * ry + d1z * rz
+    f = d2x * rx + d2y * ry + d2z * rz
+    denom = a * e - b * b
+    s0 = _clamp01((b * f - c * e) / denom) if denom > _PARALLEL_EPS * a * e else 0.0
+    tn = b * s0 + f
+    t = _clamp01(tn * inv_e)
+    s_lo = _clamp01(-c * inv_a)
+    s_hi = _clamp01((b - c) * inv_a)
+    s = s_lo if (tn < 0.0 or inv_e == 0.0) else (s_hi if tn > e else s0)
+    return s, t
+
+
+@njit(cache=True, error_model="numpy")
+def segment_segment(p0, p1, q0, q1):
+    """Minimum distance between segments p0p1 and q0q1 (3-tuples, metres).
+
+    Returns (distance, s, t): the closest points are p0 + s(p1 - p0) and q0 + t(q1 - q0).
+    """
+    d1x = p1[0] - p0[0]
+    d1y = p1[1] - p0[1]
+    d1z = p1[2] - p0[2]
+    d2x = q1[0] - q0[0]
+    d2y = q1[1] - q0[1]
+    d2z = q1[2] - q0[2]
+    rx = p0[0] - q0[0]
+    ry = p0[1] - q0[1]
+    rz = p0[2] - q0[2]
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    s, t = closest_parameters(
+        rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inverse_or_zero(a), inverse_or_zero(e)
+    )
+    dx = rx + s * d1x - t * d2x
+    dy = ry + s * d1y - t * d2y
+    dz = rz + s * d1z - t * d2z
+    return math.sqrt(dx * dx + dy * dy + dz * dz), s, t
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def point_box_distance(p, lo, hi):
+    """Distance from point p to the axis-aligned box [lo, hi] (3-tuples)."""
+    gx = p[0] - min(max(p[0], lo[0]), hi[0])
+    gy = p[1] - min(max(p[1], lo[1]), hi[1])
+    gz = p[2] - min(max(p[2], lo[2]), hi[2])
+    return math.sqrt(gx * gx + gy * gy + gz * gz)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _clamp(x, lo, hi):
+    return min(max(x, lo), hi)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _box_slope(p0, d, lo, hi, t):
+    """½ d/dt of the squared distance from p0 + t·d to the box [lo, hi]."""
+    acc = 0.0
+    for k in range(3):
+        x = p0[k] + t * d[k]
+        acc += (x - _clamp(x, lo[k], hi[k])) * d[k]
+    return acc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _narrow(p0, d, lo, hi, tb, t_lo, t_hi):
+    """Shrink the bracket [t_lo, t_hi] of the minimiser with a candidate breakpoint tb."""
+    valid = tb >= 0.0 and tb <= 1.0  # False for the NaN/inf of an axis with d_k = 0
+    neg = _box_slope(p0, d, lo, hi, tb) < 0.0
+    t_lo = max(t_lo, tb) if (valid and neg) else t_lo
+    t_hi = min(t_hi, tb) if (valid and not neg) else t_hi
+    return t_lo, t_hi
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def segment_box(p0, p1, lo, hi):
+    """Minimum distance between segment p0p1 and the axis-aligned box [lo, hi].
+
+    f(t) = dist²(p0 + t·d, box) is convex and piecewise quadratic, its pieces separated
+    by the (≤ 6) parameters where a coordinate crosses a slab face. Its slope f' is
+    non-decreasing, so the minimiser lies between the last candidate (0, 1 or a
+    breakpoint) with f' < 0 and the first with f' ≥ 0 — one quadratic piece, minimised in
+    closed form. Branch-free (selects), no sorting, no allocation. Returns (distance, t):
+    the closest segment point is p0 + t·d; the closest box point is that point clamped
+    to the box.
+    """
+    d = (p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2])
+    t_lo = 0.0
+    t_hi = 1.0
+    t_lo, t_hi = _narrow(p0, d, lo, hi, 0.0, t_lo, t_hi)
+    t_lo, t_hi = _narrow(p0, d, lo, hi, 1.0, t_lo, t_hi)
+    for k in range(3):
+        t_lo, t_hi = _narrow(p0, d, lo, hi, (lo[k] - p0[k]) / d[k], t_lo, t_hi)
+        t_lo, t_hi = _narrow(p0, d, lo, hi, (hi[k] - p0[k]) / d[k], t_lo, t_hi)
+    tm = 0.5 * (t_lo + t_hi)
+    num = 0.0
+    den = 0.0
+    for k in range(3):
+        x = p0[k] + tm * d[k]
+        c = _clamp(x, lo[k], hi[k])
+        active = x != c
+        num -= (p0[k] - c) * d[k] if active else 0.0
+        den += d[k] * d[k] if active else 0.0
+    t = _clamp(num / den, t_lo, t_hi) if den > 0.0 else tm
+    p = (p0[0] + t * d[0], p0[1] + t * d[1], p0[2] + t * d[2])
+    return point_box_distance(p, lo, hi), t
+
+
+# ----------------------------------------------------------------------------------------
+# numpy-facing wrappers (validated), used by tests, the CLI and the viewer
+
+
+@njit(cache=True, error_model="numpy")
+def _seg_seg_kernel(p0, p1, q0, q1, out):
+    for n in range(p0.shape[0]):
+        d, s, t = segment_segment(
+            (p0[n, 0], p0[n, 1], p0[n, 2]),
+            (p1[n, 0], p1[n, 1], p1[n, 2]),
+            (q0[n, 0], q0[n, 1], q0[n, 2]),
+            (q1[n, 0], q1[n, 1], q1[n, 2]),
+        )
+        out[n, 0] = d
+        out[n, 1] = s
+        out[n, 2] = t
+
+
+@njit(cache=True, error_model="numpy")
+def _seg_box_kernel(p0, p1, lo, hi, out):
+    for n in range(p0.shape[0]):
+        d, t = segment_box(
+            (p0[n, 0], p0[n, 1], p0[n, 2]),
+            (p1[n, 0], p1[n, 1], p1[n, 2]),
+            (lo[n, 0], lo[n, 1], lo[n, 2]),
+            (hi[n, 0], hi[n, 1], hi[n, 2]),
+        )
+        out[n, 0] = d
+        out[n, 1] = t
+
+
+def _as_points(name: str, a, n: int | None = None) -> np.ndarray:
+    a = np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=np.float64)))
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{name}: expected shape (N, 3), got {a.shape}")
+    if n is not None and a.shape[0] != n:
+        a = np.ascontiguousarray(np.broadcast_to(a, (n, 3)))
+    if not np.isfinite(a).all():
+        raise ValueError(f"{name}: contains NaN or infinite coordinates")
+    return a
+
+
+def segment_distances(p0, p1, q0, q1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distances between N pairs of segments (arrays (N, 3), metres): (d, s, t), each (N,)."""
+    p0 = _as_points("p0", p0)
+    n = p0.shape[0]
+    p1, q0, q1 = (_as_points(k, v, n) for k, v in (("p1", p1), ("q0", q0), ("q1", q1)))
+    out = np.empty((n, 3))
+    _seg_seg_kernel(p0, p1, q0, q1, out)
+    return out[:, 0], out[:, 1], out[:, 2]
+
+
+def segment_box_distances(p0, p1, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+    """Distances from N segments to N axis-aligned boxes [lo, hi]: (d, t), each (N,)."""
+    p0 = _as_points("p0", p0)
+    n = p0.shape[0]
+    p1, lo, hi = (_as_points(k, v, n) for k, v in (("p1", p1), ("lo", lo), ("hi", hi)))
+    if (lo > hi).any():
+        raise ValueError("box: lo must be <= hi on every axis")
+    out = np.empty((n, 2))
+    _seg_box_kernel(p0, p1, lo, hi, out)
+    return out[:, 0], out[:, 1]

@@ -1,0 +1,350 @@
+"""Tripod kinematics, paper eqs (1)-(25), (27), (29)-(32): one function per formula.
+
+All functions are *generic* ``@njit`` scalar code written with plain operators and
+``math`` calls: they compile for float64 arguments (the batched kernels) and, unchanged,
+for :class:`coverings.interval.Interval` arguments (the covering engine), so each formula
+exists exactly once. Keep them free of comparisons and branches on their arguments.
+
+Conventions: SI; points are 3-tuples; frame 1 = tripod base frame (D_i in its z = 0
+plane), frame 2 = platform frame, frame 0 = cell frame (eq. 18). Corrections of the
+printed formulas are noted where they are made (see also README "Notes on the paper").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+SQRT3 = math.sqrt(3.0)
+#: Unit radial directions of the three legs' planes (0°, 120°, 240°) in frame 1.
+LEG_DIRS = ((1.0, 0.0), (-0.5, 0.5 * SQRT3), (-0.5, -0.5 * SQRT3))
+
+
+@njit(cache=True, error_model="numpy")
+def alpha_sincos(sp, cp, st, ct):
+    """(sin α, cos α) of eq. (1) from sin/cos of ψ and θ: (u, v)/√(u² + v²) with
+    u = sinψ sinθ, v = cosψ + cosθ.
+
+    Eq. (1) prints α = Tan⁻¹(u/v). M_2_1 needs only sin α and cos α, and this form is the
+    atan2 branch of eq. (1): identical where v > 0 (|ψ|, |θ| < 90°), continuous where v
+    changes sign (the printed quotient is 1/0 at ψ = θ = ±90° and jumps by 180° there),
+    and free of transcendental calls. Undefined only where u = v = 0 (ψ = 0, θ = ±180°).
+    """
+    u = sp * st
+    v = cp + ct
+    rho = math.sqrt(u**2 + v**2)
+    return (u / rho, v / rho)
+
+
+@njit(cache=True, error_model="numpy")
+def platform_alpha(psi, theta):
+    """α [rad] of eq. (1) (atan2 branch, see :func:`alpha_sincos`), for display."""
+    sa, ca = alpha_sincos(math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta))
+    return math.atan2(sa, ca)
+
+
+@njit(cache=True, error_model="numpy")
+def rotation_from_sincos(sp, cp, st, ct, sa, ca):
+    """Rotation part of M_2_1 (eq. 6) = Ry(θ)·Rx(ψ)·Rz(α) from sines and cosines.
+
+    Typo fixed: M31 = -sinθ cosα + sinψ cosθ sin**α** (printed: sin φ).
+    Returns (m11, m12, m13, m21, m22, m23, m31, m32, m33).
+    """
+    return (
+        ct * ca + sp * st * sa,
+        sp * st * ca - ct * sa,
+        st * cp,
+        cp * sa,
+        cp * ca,
+        -sp,
+        sp * ct * sa - st * ca,
+        st * sa + sp * ct * ca,
+        ct * cp,
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def platform_rotation(psi, theta):
+    """M_2_1 rotation (eq. 6) for platform angles ψ, θ [rad], with α from eq. (1)."""
+    sp = math.sin(psi)
+    cp = math.cos(psi)
+    st = math.sin(theta)
+    ct = math.cos(theta)
+    sa, ca = alpha_sincos(sp, cp, st, ct)
+    return rotation_from_sincos(sp, cp, st, ct, sa, ca)
+
+
+@njit(cache=True, error_model="numpy")
+def platform_centre(m, z, r):
+    """O = (x1, y1, z1) in frame 1, eqs (2)-(3): x1 = r/2 (M11 - M22), y1 = -r M21.
+
+    (Eq. 2 as printed, r/2 (cosθ cosα + sinψ sinθ sinα - cosψ cosα), is r/2 (M11 - M22).)
+    """
+    return (0.5 * r * (m[0] - m[4]), m[3] * (-r), z)
+
+
+@njit(cache=True, error_model="numpy")
+def platform_joint(m, o, r, i):
+    """E_i in frame 1, eqs (10)-(12): O + M·E_i^(2), E_i^(2) = r (cos 120°i, sin 120°i, 0)."""
+    ex = r * LEG_DIRS[i][0]
+    ey = r * LEG_DIRS[i][1]
+    if i == 0:  # structural zero: e_y = 0 exactly
+        return (o[0] + ex * m[0], o[1] + ex * m[3], o[2] + ex * m[6])
+    return (
+        o[0] + ex * m[0] + ey * m[1],
+        o[1] + ex * m[3] + ey * m[4],
+        o[2] + ex * m[6] + ey * m[7],
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def base_joint(R, i):
+    """D_i in frame 1, eq. (13)."""
+    return (R * LEG_DIRS[i][0], R * LEG_DIRS[i][1], 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def tool_point(m, o, h):
+    """O' in frame 1, eqs (4)-(7): O + h·(M13, M23, M33)."""
+    return (o[0] + h * m[2], o[1] + h * m[5], o[2] + h * m[8])
+
+
+@njit(cache=True, error_model="numpy")
+def leg_length(m, o, r, R, i):
+    """l_i, eqs (9), (14)-(16), written in the leg's own vertical plane.
+
+    E_i always lies in the vertical plane through D_i and the Z1 axis (that is what eqs
+    (1)-(3) enforce), so l_i² = (ρ_i - R)² + z_Ei² with ρ_i = E_i·u_i the radial
+    coordinate: equal to the 3-D distance of eq. (9) and tighter in interval arithmetic.
+    Typo fixed: eq. (16) prints the y term of l3 with "- √3/2 R"; D3 has y = -√3/2 R, so
+    it is "+ √3/2 R" (eq. 14 already drops l1's y term, which vanishes).
+    """
+    e = platform_joint(m, o, r, i)
+    rho = e[0] * LEG_DIRS[i][0] + e[1] * LEG_DIRS[i][1]
+    return math.sqrt((rho - R) ** 2 + e[2] ** 2)
+
+
+@njit(cache=True, error_model="numpy")
+def to_frame0(p, cphi, sphi, x0, y0):
+    """Frame 1 -> frame 0, eqs (17)-(18): (cφ(x+x0) - sφ z, y + y0, sφ(x+x0) + cφ z)."""
+    x = p[0] + x0
+    return (cphi * x - sphi * p[2], p[1] + y0, sphi * x + cphi * p[2])
+
+
+@njit(cache=True, error_model="numpy")
+def to_frame1(p, cphi, sphi, x0, y0):
+    """Frame 0 -> frame 1: the inverse of :func:`to_frame0`."""
+    y = p[1] - y0
+    return (cphi * p[0] + sphi * p[2] - x0, y, cphi * p[2] - sphi * p[0])
+
+
+@njit(cache=True, error_model="numpy")
+def alpha_derivatives(sp, cp, st, ct):
+    """(∂α/∂ψ, ∂α/∂θ) of eq. (1): sinθ(1 + cosψ cosθ)/ρ², sinψ(1 + cosψ cosθ)/ρ²,
+    ρ² = (cosψ + cosθ)² + (sinψ sinθ)²."""
+    k = (1.0 + cp * ct) / ((cp + ct) ** 2 + (sp * st) ** 2)
+    return (st * k, sp * k)
+
+
+@njit(cache=True, error_model="numpy")
+def jacobian_rows(psi, theta, z, r, R):
+    """Rows K_i = (E_i - D_i)·∂E_i/∂(z, θ, ψ), i = 1..3, so that ∂l_i/∂q = K_i / l_i.
+
+    det J (eq. 27) = det K / (l1 l2 l3); the lengths are positive, so sign(det J) =
+    sign(det K). Derived analytically from M = Ry(θ)Rx(ψ)Rz(α(ψ, θ)) with the chain rule
+    through α (the paper prints only one cumbersome entry). Returns a 9-tuple row-major.
+
+    Column order: eq. (27) prints the columns as ∂/∂(z, ψ, θ), but with that order det J
+    is *positive* at the home pose (ψ = θ = 0: det = (z/l)³ r² 3√3/2), while the paper
+    says the inner part of the workspace has det J < 0 (Fig. 8). Its abbreviations
+    Ca = cos θ, Cb = cos ψ suggest its code ordered the angles (θ, ψ); with columns
+    (z, θ, ψ) the home pose has det J < 0, as the paper states. We use that order, so the
+    paper's choice "det J < 0" keeps the branch containing the home pose.
+    """
+    sp = math.sin(psi)
+    cp = math.cos(psi)
+    st = math.sin(theta)
+    ct = math.cos(theta)
+    sa, ca = alpha_sincos(sp, cp, st, ct)
+    da = alpha_derivatives(sp, cp, st, ct)
+    ap = da[0]
+    at = da[1]
+    m = rotation_from_sincos(sp, cp, st, ct, sa, ca)
+    # ∂M/∂ψ, first two columns (the platform joints have no z component in frame 2)
+    p11 = cp * st * sa + (sp * st * ca - ct * sa) * ap
+    p12 = cp * st * ca - (ct * ca + sp * st * sa) * ap
+    p21 = cp * ca * ap - sp * sa
+    p22 = -(sp * ca) - cp * sa * ap
+    p31 = cp * ct * sa + (sp * ct * ca + st * sa) * ap
+    p32 = cp * ct * ca + (st * ca - sp * ct * sa) * ap
+    # ∂M/∂θ
+    t11 = sp * ct * sa - st * ca + (sp * st * ca - ct * sa) * at
+    t12 = st * sa + sp * ct * ca - (ct * ca + sp * st * sa) * at
+    t21 = cp * ca * at
+    t22 = -(cp * sa * at)
+    t31 = -(ct * ca) - sp * st * sa + (sp * ct * ca + st * sa) * at
+    t32 = ct * sa - sp * st * ca + (st * ca - sp * ct * sa) * at
+    # ∂O/∂ψ, ∂O/∂θ from eqs (2)-(3)
+    dox_p = 0.5 * r * (p11 - p22)
+    doy_p = p21 * (-r)
+    dox_t = 0.5 * r * (t11 - t22)
+    doy_t = t21 * (-r)
+    o = platform_centre(m, z, r)
+    dm = (p11, p12, p21, p22, p31, p32, t11, t12, t21, t22, t31, t32)
+    do = (dox_p, doy_p, dox_t, doy_t)
+    k1 = _jacobian_row(m, o, dm, do, r, R, 0)
+    k2 = _jacobian_row(m, o, dm, do, r, R, 1)
+    k3 = _jacobian_row(m, o, dm, do, r, R, 2)
+    # column order (z, θ, ψ), see the docstring
+    return (k1[0], k1[2], k1[1], k2[0], k2[2], k2[1], k3[0], k3[2], k3[1])
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_row(m, o, dm, do, r, R, i):
+    """Row i of K (see :func:`jacobian_rows`): dm = ∂M/∂ψ, ∂M/∂θ entries, do = ∂O."""
+    ex = r * LEG_DIRS[i][0]
+    ey = r * LEG_DIRS[i][1]
+    e = platform_joint(m, o, r, i)
+    d = base_joint(R, i)
+    wx = e[0] - d[0]
+    wy = e[1] - d[1]
+    wz = e[2]
+    dpx = do[0] + ex * dm[0] + ey * dm[1]
+    dpy = do[1] + ex * dm[2] + ey * dm[3]
+    dpz = ex * dm[4] + ey * dm[5]
+    dtx = do[2] + ex * dm[6] + ey * dm[7]
+    dty = do[3] + ex * dm[8] + ey * dm[9]
+    dtz = ex * dm[10] + ey * dm[11]
+    return (wz, wx * dpx + wy * dpy + wz * dpz, wx * dtx + wy * dty + wz * dtz)
+
+
+@njit(cache=True, error_model="numpy")
+def det3(k):
+    """Determinant of a row-major 3×3 9-tuple."""
+    return (
+        k[0] * (k[4] * k[8] - k[5] * k[7])
+        - k[1] * (k[3] * k[8] - k[5] * k[6])
+        + k[2] * (k[3] * k[7] - k[4] * k[6])
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def joint_angle_cosines(m, o, r, R, i):
+    """cos β_i^(1..3), eqs (29)-(32): angles at E_i between the leg E_i→D_i and
+    E_i→E_{i+1}, E_i→O, E_i→E_{i+2}.
+
+    Typos fixed: the printed denominators are √3·R·l_i and R·l_i; the platform edge
+    |E_iE_j| is √3·r and |E_iO| is r, so they are √3·r·l_i and r·l_i.
+    """
+    e = platform_joint(m, o, r, i)
+    d = base_joint(R, i)
+    ej = platform_joint(m, o, r, (i + 1) % 3)
+    ek = platform_joint(m, o, r, (i + 2) % 3)
+    ux = d[0] - e[0]
+    uy = d[1] - e[1]
+    uz = d[2] - e[2]
+    li = math.sqrt(ux**2 + uy**2 + uz**2)
+    c1 = (ux * (ej[0] - e[0]) + uy * (ej[1] - e[1]) + uz * (ej[2] - e[2])) / (li * (SQRT3 * r))
+    c2 = (ux * (o[0] - e[0]) + uy * (o[1] - e[1]) + uz * (o[2] - e[2])) / (li * r)
+    c3 = (ux * (ek[0] - e[0]) + uy * (ek[1] - e[1]) + uz * (ek[2] - e[2])) / (li * (SQRT3 * r))
+    return (c1, c2, c3)
+
+
+# ----------------------------------------------------------------------------------------
+# Float-only conveniences built from the formulas above (numpy in, numpy out).
+
+
+@njit(cache=True, error_model="numpy")
+def tripod_points_frame1(z, psi, theta, r, R, h):
+    """(D1, D2, D3, E1, E2, E3, O, O') in frame 1, each a 3-tuple."""
+    return tripod_points_from_sincos(
+        z, math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta), r, R, h
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def tripod_points_from_sincos(z, sp, cp, st, ct, r, R, h):
+    """As :func:`tripod_points_frame1`, from sin/cos of ψ and θ (batched kernels)."""
+    sa, ca = alpha_sincos(sp, cp, st, ct)
+    m = rotation_from_sincos(sp, cp, st, ct, sa, ca)
+    o = platform_centre(m, z, r)
+    return (
+        base_joint(R, 0),
+        base_joint(R, 1),
+        base_joint(R, 2),
+        platform_joint(m, o, r, 0),
+        platform_joint(m, o, r, 1),
+        platform_joint(m, o, r, 2),
+        o,
+        tool_point(m, o, h),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _points_kernel(q, r, R, h, x0, y0, out):
+    for n in range(q.shape[0]):
+        pts = tripod_points_frame1(q[n, 0], q[n, 1], q[n, 2], r, R, h)
+        c = math.cos(q[n, 3])
+        s = math.sin(q[n, 3])
+        for k in range(8):
+            p = pts[k]
+            for j in range(3):
+                out[n, 0, k, j] = p[j]
+            p0 = to_frame0(p, c, s, x0, y0)
+            for j in range(3):
+                out[n, 1, k, j] = p0[j]
+
+
+@njit(cache=True, error_model="numpy")
+def _legs_det_kernel(q, r, R, legs, det, cosb):
+    for n in range(q.shape[0]):
+        z = q[n, 0]
+        psi = q[n, 1]
+        theta = q[n, 2]
+        m = platform_rotation(psi, theta)
+        o = platform_centre(m, z, r)
+        prod = 1.0
+        for i in range(3):
+            li = leg_length(m, o, r, R, i)
+            legs[n, i] = li
+            prod *= li
+            cb = joint_angle_cosines(m, o, r, R, i)
+            for j in range(3):
+                cosb[n, i, j] = cb[j]
+        det[n] = det3(jacobian_rows(psi, theta, z, r, R)) / prod
+
+
+POINT_NAMES = ("D1", "D2", "D3", "E1", "E2", "E3", "O", "O'")
+
+
+def tripod_points(q: np.ndarray, r: float, R: float, h: float, x0=0.0, y0=0.0) -> np.ndarray:
+    """Joint points for configurations q (N, ≥4) [z, ψ, θ, φ, ...] (SI).
+
+    Returns (N, 2, 8, 3): [:, 0] in frame 1, [:, 1] in frame 0; points in
+    :data:`POINT_NAMES` order.
+    """
+    q = np.ascontiguousarray(np.atleast_2d(q), dtype=np.float64)
+    out = np.empty((q.shape[0], 2, 8, 3))
+    _points_kernel(q, float(r), float(R), float(h), float(x0), float(y0), out)
+    return out
+
+
+def legs_and_jacobian(q: np.ndarray, r: float, R: float):
+    """Leg lengths (N, 3) [m], det J (N,) [m/rad²] (eq. 27, columns ∂/∂(z, θ, ψ)) and
+    cos β (N, 3, 3) (eqs 29-32, [i, j] = joint E_{i+1}, angle j+1) for q (N, ≥3)."""
+    q = np.ascontiguousarray(np.atleast_2d(q), dtype=np.float64)
+    n = q.shape[0]
+    legs = np.empty((n, 3))
+    det = np.empty(n)
+    cosb = np.empty((n, 3, 3))
+    _legs_det_kernel(q, float(r), float(R), legs, det, cosb)
+    return legs, det, cosb
+
+
+def frame1_transform(phi: float, x0: float = 0.0, y0: float = 0.0):
+    """Pose of frame 1 in frame 0 (eq. 18): (R (3, 3), t (3,)) with p0 = R @ p1 + t."""
+    c, s = math.cos(phi), math.sin(phi)
+    rot = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+    return rot, rot @ np.array([x0, 0.0, 0.0]) + np.array([0.0, y0, 0.0])
