@@ -37,6 +37,7 @@ FRAMES = ("frame0", "frame1", "serial")
 LAYERS: dict[str, tuple[str, tuple[str, ...]]] = {
     "tripod_workspace": ("frame1", ("tripod", "covering")),
     "tripod_area": ("frame1", ("tripod", "covering")),
+    "tripod_link_collisions": ("frame1", ("tripod", "covering")),
     "tripod_workspace_swept": ("frame0", ("tripod", "covering")),
     "tripod_area_swept": ("frame0", ("tripod", "covering")),
     "serial_workspace": ("serial", ("serial", "covering")),

@@ -103,6 +103,13 @@ class _Table:
             )
 
 
+def _integral(name: str, v: float) -> int:
+    """int(v), refusing a fractional v (int() would silently truncate it)."""
+    if v != int(v):
+        raise ConfigError(f"{name} = {v!r}: must be an integer")
+    return int(v)
+
+
 def _wrap(name: str, fn, *args, **kw):
     """Construct a params dataclass, prefixing its error with the table name if needed."""
     try:
@@ -124,10 +131,10 @@ def _pose(table: _Table, base: Configuration) -> Configuration:
 def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
     """Build a validated Scene from parsed TOML data (units at the edge, SI out)."""
     top = _Table(source, data)
-    version = int(top.num("schema_version", SCHEMA_VERSION))
+    version = top.num("schema_version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
         raise ConfigError(
-            f"{source}: schema_version = {version}, this program reads {SCHEMA_VERSION}"
+            f"{source}: schema_version = {version:g}, this program reads {SCHEMA_VERSION}"
         )
     name = top.text("name", Path(source).stem)
 
@@ -146,7 +153,7 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
         base_offset_y=t.num("base_offset_y_mm", d.base_offset_y / MM) * MM,
         joint_angle_min=t.num("joint_angle_min_deg", d.joint_angle_min / DEG) * DEG,
         joint_angle_max=t.num("joint_angle_max_deg", d.joint_angle_max / DEG) * DEG,
-        det_sign=int(t.num("det_j_sign", d.det_sign)),
+        det_sign=_integral("tripod.det_j_sign", t.num("det_j_sign", d.det_sign)),
         z_range=(
             t.num("z_min_mm", d.z_range[0] / MM) * MM,
             t.num("z_max_mm", d.z_range[1] / MM) * MM,

@@ -8,12 +8,15 @@ rotate-and-project method (Section 4), which divides by coordinate differences a
 for axis-parallel, parallel and zero-length segments.
 
 Robustness: zero-length segments are points; parallel or nearly parallel segments
-(ac - b² ≤ 1e-14·a·c, i.e. angle below ~1e-7 rad) take s = 0 and then the same clamping
-steps. For any s the optimal-t/clamping steps give a feasible pair whose distance
-exceeds the minimum by at most the variation of the distance along the near-flat valley,
-≤ a·sin²γ/(2d); at the threshold that is < 1e-9 mm for metre-long links at the
-collision distance. The distance is always recomputed from the two closest points, never
-from the quadratic's coefficients (which cancel catastrophically).
+(ac - b² ≤ 1e-14·a·c, i.e. angle below ~1e-7 rad) take s = 0 or 1, the end on the side
+of the unconstrained minimiser (the sign of its numerator stays reliable long after the
+quotient does), and then the same clamping steps. For any s the optimal-t/clamping steps
+give a feasible pair whose distance exceeds the minimum by at most the variation of the
+distance along the near-flat valley, ≤ a·sin²γ/(2d); at the threshold that is < 1e-9 mm
+for metre-long links at the collision distance. (Always taking s = 0 instead errs by up
+to |d1|·γ, 1e-4 mm at 1e-7 rad, when the valley's bottom lies beyond the segments.)
+The distance is always recomputed from the two closest points, never from the
+quadratic's coefficients (which cancel catastrophically).
 
 Segment–box: the squared distance from P(t) to an axis-aligned box is a convex
 piecewise-quadratic function of t with at most 6 breakpoints (where a coordinate crosses
@@ -55,7 +58,8 @@ def closest_parameters(rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inv_a, in
     c = d1x * rx + d1y * ry + d1z * rz
     f = d2x * rx + d2y * ry + d2z * rz
     denom = a * e - b * b
-    s0 = _clamp01((b * f - c * e) / denom) if denom > _PARALLEL_EPS * a * e else 0.0
+    num = b * f - c * e
+    s0 = _clamp01(num / denom) if denom > _PARALLEL_EPS * a * e else (1.0 if num > 0.0 else 0.0)
     tn = b * s0 + f
     t = _clamp01(tn * inv_e)
     s_lo = _clamp01(-c * inv_a)

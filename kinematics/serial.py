@@ -39,7 +39,8 @@ def planar_points_from_sincos(c1, s_1, c12, s12, c123, s123, s1, s2, s3):
     cy = by + s2 * s12
     gx = cx + s3 * c123
     gy = cy + s3 * s123
-    return ((0.0 * s1, 0.0 * s1), (bx, by), (cx, cy), (gx, gy))
+    zero = 0.0 * c1  # A' = (0, 0), typed like the other points (float or Interval)
+    return ((zero, zero), (bx, by), (cx, cy), (gx, gy))
 
 
 @njit(cache=True, error_model="numpy")

@@ -1,11 +1,13 @@
 """A vectorisable sin/cos pair for the batched float kernels.
 
 libm's ``sin``/``cos`` are opaque calls that LLVM cannot vectorise (~10 ns each here);
-this branch-free version (Cody–Waite reduction by π/2 in two parts, fdlibm's
-``__kernel_sin``/``__kernel_cos`` minimax polynomials on [-π/4, π/4], quadrant selection
-by selects) vectorises inside numba loops (~2 ns for both). Accuracy: ≤ 1 ulp against
-50-digit references for |x| ≤ 100 (tests/test_sincos.py); the two-part reduction is
-exact for |x| < 2²⁰·π/2, far beyond any joint angle. Interval code never uses it (it
+this branch-free version (fdlibm's medium-size Cody–Waite reduction by π/2 into a
+head and a tail, its ``__kernel_sin``/``__kernel_cos`` minimax polynomials on
+[-π/4, π/4] with the tail correction, quadrant selection by selects) vectorises inside
+numba loops. Accuracy: ≤ 1 ulp against 50-digit references for |x| ≤ 100, also next
+to the zeros k·π/2 (tests/test_sincos.py); the reduction (π/2 to 118 bits, 151 when
+the remainder cancels by more than 49 bits) is valid for |x| < 2²⁰·π/2, far beyond
+any joint angle. Interval code never uses it (it
 needs libm plus outward widening, see :mod:`coverings.interval`).
 """
 
@@ -16,7 +18,10 @@ from numba import njit
 
 _TWO_OVER_PI = 6.36619772367581382433e-01
 _PIO2_1 = 1.57079632673412561417e00  # first 33 bits of π/2
-_PIO2_1T = 6.07710050650619224932e-11  # π/2 - _PIO2_1
+_PIO2_2 = 6.07710050630396597660e-11  # second 33 bits of π/2
+_PIO2_2T = 2.02226624879595063154e-21  # π/2 - (_PIO2_1 + _PIO2_2)
+_PIO2_3 = 2.02226624871116645580e-21  # third 33 bits of π/2
+_PIO2_3T = 8.47842766036889956997e-32  # π/2 - (_PIO2_1 + _PIO2_2 + _PIO2_3)
 _S1 = -1.66666666666666324348e-01
 _S2 = 8.33333333332248946124e-03
 _S3 = -1.98412698298579493134e-04
@@ -35,14 +40,29 @@ _C6 = -1.13596475577881948265e-11
 def sincos(x):
     """(sin x, cos x) for a float64 x [rad], branch-free."""
     k = np.floor(x * _TWO_OVER_PI + 0.5)
-    r = (x - k * _PIO2_1) - k * _PIO2_1T
+    # x - k·π/2 = r + y (head + tail), fdlibm __ieee754_rem_pio2 (medium case)
+    t = x - k * _PIO2_1  # exact
+    w = k * _PIO2_2
+    u = t - w
+    w = k * _PIO2_2T - ((t - u) - w)
+    r = u - w
+    # third iteration where the remainder has cancelled by more than 49 bits
+    w3 = k * _PIO2_3
+    u3 = u - w3
+    w3 = k * _PIO2_3T - ((u - u3) - w3)
+    deep = abs(r) < abs(x) * 1.7763568394002505e-15  # 2**-49
+    u = u3 if deep else u
+    w = w3 if deep else w
+    r = u - w
+    y = (u - r) - w
     z = r * r
-    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    v = z * r
+    p = _S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))
+    s = r - ((z * (0.5 * y - v * p) - y) - v * _S1)
     hz = 0.5 * z
     w = 1.0 - hz
-    c = w + (
-        ((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
-    )
+    cp = z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    c = w + (((1.0 - w) - hz) + (z * cp - r * y))
     n = np.int64(k)
     odd = (n & 1) == 1
     s1 = c if odd else s

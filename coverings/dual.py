@@ -1,0 +1,601 @@
+"""Forward-mode automatic differentiation with 3 partials, as a Numba extension type.
+
+``Dual(v, d0, d1, d2)`` is a value with its gradient w.r.t. three variables. It is generic
+over its component type: ``Dual`` of float64 gives point gradients, ``Dual`` of
+:class:`~coverings.interval.Interval` gives enclosures of value *and* gradient over a box.
+The generic kinematics formulas compile unchanged for both::
+
+    @njit(cache=True)
+    def f(z, psi, theta):
+        return det3(jacobian_rows(psi, theta, z, r, R))
+
+    z, p, t = variables(0.3, 0.1, 0.2)            # Dual[float64], seeds e0, e1, e2
+    f(z, p, t).d1                                 # d f / d psi at the point
+    z, p, t = variables(Interval(0.3, 0.31), Interval(0.1, 0.15), Interval(0.2, 0.25))
+    f(z, p, t).d1                                 # Interval enclosing d f / d psi on the box
+
+Representation
+    :class:`DualType` is parametrised by the component type (``float64`` or the Interval
+    type); its model is a struct of four members ``val, d0, d1, d2`` of that type (a value
+    type, no allocation). It is boxed to / unboxed from the Python class :class:`Dual`.
+
+Supported in compiled code
+    ``+ - * /`` (and in-place forms) for Dual∘Dual (same component type), Dual∘scalar and
+    scalar∘Dual, where a scalar is an int/float, or an Interval when the components are
+    Intervals; unary ``- +``; ``x ** n`` for integer ``n``; ``abs``, ``math.fabs, sqrt,
+    exp, log, sin, cos, atan, atan2``. Comparisons are not defined.
+
+Derivative rules
+    They are written with the component type's own operations, so for Interval components
+    every partial is rounded outward by Interval arithmetic and encloses the partials (and
+    the float64 Dual partials) at every point of the box where the formula is
+    differentiable. Non-differentiable points never yield a wrong finite value:
+
+    * ``sqrt`` at 0: float partials ``±inf`` (or NaN when the seed is 0); Interval
+      partials ``(-inf, inf)`` when the box meets 0 (``[0, 0]`` seeds stay ``~[0, 0]``:
+      the function is then constant along that variable).
+    * ``atan2`` at the origin: float partials NaN/inf; Interval partials ``(-inf, inf)``
+      when the box contains the origin *or meets the branch cut* ``{x < 0, y = 0}``
+      (the function jumps there, so a finite gradient would break mean-value forms).
+    * ``abs`` at 0: float partials NaN; Interval partials ``[-1, 1] * d`` when 0 is
+      interior (Clarke gradient; the mean-value inclusion holds for Lipschitz functions).
+    * division by a value containing 0 gives ``(-inf, inf)`` partials (float: inf/NaN).
+
+Cache note
+    As for Interval, the Numba type name carries a hash of this file, so cached code of
+    functions whose *signature* contains a Dual is recompiled when this file changes;
+    functions that only build Duals internally (e.g. :mod:`coverings.centred`) are not:
+    clear ``__pycache__`` after editing this file. JIT only (no ``NUMBA_DISABLE_JIT``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import operator
+
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import (
+    NativeValue,
+    box,
+    lower_builtin,
+    make_attribute_wrapper,
+    models,
+    overload,
+    register_model,
+    type_callable,
+    typeof_impl,
+    unbox,
+)
+
+from .interval import Interval, IntervalType, hull, interval_type, lower, upper
+
+__all__ = [
+    "Dual",
+    "DualType",
+    "dual_float",
+    "dual_interval",
+    "constant",
+    "variables",
+    "value",
+    "partials",
+]
+
+_FIELDS = ("val", "d0", "d1", "d2")
+_INF = math.inf
+_NAN = math.nan
+
+
+# ----------------------------------------------------------------------------------------
+# Python class
+# ----------------------------------------------------------------------------------------
+class Dual:
+    """Value ``val`` with partials ``d0, d1, d2`` (all floats, or all Intervals).
+
+    If any component is an :class:`Interval` the others are converted to Intervals.
+    Plain-Python arithmetic is not provided: compute inside ``@njit`` code.
+    """
+
+    __slots__ = _FIELDS
+
+    def __init__(self, val, d0=0.0, d1=0.0, d2=0.0):
+        comps = (val, d0, d1, d2)
+        if any(isinstance(c, Interval) for c in comps):
+            comps = tuple(c if isinstance(c, Interval) else Interval(c) for c in comps)
+        else:
+            comps = tuple(float(c) for c in comps)
+        self.val, self.d0, self.d1, self.d2 = comps
+
+    @property
+    def grad(self):
+        """``(d0, d1, d2)``."""
+        return (self.d0, self.d1, self.d2)
+
+    def __repr__(self):
+        return f"Dual({self.val!r}, {self.d0!r}, {self.d1!r}, {self.d2!r})"
+
+    def __eq__(self, other):
+        if not isinstance(other, Dual):
+            return NotImplemented
+        return all(_same(getattr(self, f), getattr(other, f)) for f in _FIELDS)
+
+    def __hash__(self):
+        return hash((self.val, self.d0, self.d1, self.d2))
+
+    def __reduce__(self):
+        return (Dual, (self.val, self.d0, self.d1, self.d2))
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (a != a and b != b)
+    return a == b
+
+
+# ----------------------------------------------------------------------------------------
+# Numba type, model, constructor, boxing
+# ----------------------------------------------------------------------------------------
+def _source_tag() -> str:
+    """Short hash of this file, part of the Numba type name (cache invalidation)."""
+    try:
+        with open(__file__, "rb") as fh:
+            return hashlib.sha1(fh.read()).hexdigest()[:10]
+    except OSError:  # pragma: no cover - no source available
+        return "nosource"
+
+
+_TAG = _source_tag()
+
+
+class DualType(types.Type):
+    """Numba type of :class:`Dual` with components of type ``comp`` (float64 or Interval)."""
+
+    def __init__(self, comp):
+        self.comp = comp
+        super().__init__(name=f"Dual[{comp}|{_TAG}]")
+
+
+dual_float = DualType(types.float64)
+dual_interval = DualType(interval_type)
+
+
+def _comp_of(t):
+    """Component type a constructor argument of Numba type ``t`` asks for (or None)."""
+    if isinstance(t, IntervalType):
+        return interval_type
+    if isinstance(t, (types.Integer, types.Float)):
+        return types.float64
+    return None
+
+
+@typeof_impl.register(Dual)
+def _typeof_dual(val, c):
+    return dual_interval if isinstance(val.val, Interval) else dual_float
+
+
+@type_callable(Dual)
+def _type_dual(context):
+    def typer(val, d0, d1, d2):
+        comps = [_comp_of(t) for t in (val, d0, d1, d2)]
+        if any(t is None for t in comps):
+            return None
+        return dual_interval if interval_type in comps else dual_float
+
+    return typer
+
+
+@register_model(DualType)
+class _DualModel(models.StructModel):
+    def __init__(self, dmm, fe_type):
+        members = [(f, fe_type.comp) for f in _FIELDS]
+        models.StructModel.__init__(self, dmm, fe_type, members)
+
+
+for _f in _FIELDS:
+    make_attribute_wrapper(DualType, _f, _f)
+
+
+def _scalar_to_iv(x):
+    return hull(x, x)  # exact for floats, widened for ints beyond 2**53
+
+
+@lower_builtin(Dual, types.Any, types.Any, types.Any, types.Any)
+def _impl_dual(context, builder, sig, args):
+    typ = sig.return_type
+    d = cgutils.create_struct_proxy(typ)(context, builder)
+    for name, argty, arg in zip(_FIELDS, sig.args, args):
+        if typ.comp == interval_type:
+            if not isinstance(argty, IntervalType):
+                arg = context.compile_internal(builder, _scalar_to_iv, interval_type(argty), [arg])
+        else:
+            arg = context.cast(builder, arg, argty, types.float64)
+        setattr(d, name, arg)
+    return d._getvalue()
+
+
+@unbox(DualType)
+def _unbox_dual(typ, obj, c):
+    d = cgutils.create_struct_proxy(typ)(c.context, c.builder)
+    for name in _FIELDS:
+        o = c.pyapi.object_getattr_string(obj, name)
+        setattr(d, name, c.unbox(typ.comp, o).value)
+        c.pyapi.decref(o)
+    is_error = cgutils.is_not_null(c.builder, c.pyapi.err_occurred())
+    return NativeValue(d._getvalue(), is_error=is_error)
+
+
+@box(DualType)
+def _box_dual(typ, val, c):
+    d = cgutils.create_struct_proxy(typ)(c.context, c.builder, value=val)
+    objs = [c.box(typ.comp, getattr(d, name)) for name in _FIELDS]
+    class_obj = c.pyapi.unserialize(c.pyapi.serialize_object(Dual))
+    res = c.pyapi.call_function_objargs(class_obj, objs)
+    for o in objs:
+        c.pyapi.decref(o)
+    c.pyapi.decref(class_obj)
+    return res
+
+
+def _is_dual(t) -> bool:
+    return isinstance(t, DualType)
+
+
+def _is_scalar_for(dual_t, s) -> bool:
+    """``s`` may be combined with a Dual of type ``dual_t``: int/float, or an Interval when
+    the components are Intervals."""
+    if isinstance(s, (types.Integer, types.Float)):
+        return True
+    return isinstance(s, IntervalType) and dual_t.comp == interval_type
+
+
+# ----------------------------------------------------------------------------------------
+# Component-type helpers (dispatch on float vs Interval)
+# ----------------------------------------------------------------------------------------
+def _zero_like(x):  # pragma: no cover - typing stub, only usable in jitted code
+    raise NotImplementedError
+
+
+def _one_like(x):  # pragma: no cover
+    raise NotImplementedError
+
+
+def _abs_slope(v):  # pragma: no cover
+    raise NotImplementedError
+
+
+def _atan2_guard(y, x, g):  # pragma: no cover
+    raise NotImplementedError
+
+
+@overload(_zero_like)
+def _ol_zero_like(x):
+    if isinstance(x, IntervalType):
+        return lambda x: Interval(0.0, 0.0)
+    return lambda x: 0.0
+
+
+@overload(_one_like)
+def _ol_one_like(x):
+    if isinstance(x, IntervalType):
+        return lambda x: Interval(1.0, 1.0)
+    return lambda x: 1.0
+
+
+@overload(_abs_slope)
+def _ol_abs_slope(v):
+    """Derivative of ``abs`` at ``v``: sign for floats (NaN at 0), enclosure for Intervals."""
+    if isinstance(v, IntervalType):
+
+        def impl(v):
+            if math.isnan(v.lo) or math.isnan(v.hi):
+                return Interval(_NAN, _NAN)
+            if v.lo >= 0.0:
+                return Interval(1.0, 1.0)
+            if v.hi <= 0.0:
+                return Interval(-1.0, -1.0)
+            return Interval(-1.0, 1.0)
+
+        return impl
+
+    def impl_f(v):
+        if v > 0.0:
+            return 1.0
+        if v < 0.0:
+            return -1.0
+        return _NAN
+
+    return impl_f
+
+
+@overload(_atan2_guard)
+def _ol_atan2_guard(y, x, g):
+    """Interval partial ``g`` of atan2, or ``(-inf, inf)`` if the box meets the branch cut
+    ``{x < 0, y = 0}`` (atan2 is discontinuous there). Floats: ``g`` unchanged."""
+    if isinstance(g, IntervalType):
+
+        def impl(y, x, g):
+            if lower(y) <= 0.0 <= upper(y) and lower(x) < 0.0:
+                return Interval(-_INF, _INF)
+            return g
+
+        return impl
+    return lambda y, x, g: g
+
+
+# ----------------------------------------------------------------------------------------
+# Kernels: value and partials with the component type's operations
+# ----------------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def _add(a, b):
+    return Dual(a.val + b.val, a.d0 + b.d0, a.d1 + b.d1, a.d2 + b.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _add_ds(a, s):
+    return Dual(a.val + s, a.d0, a.d1, a.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _add_sd(s, b):
+    return Dual(s + b.val, b.d0, b.d1, b.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _sub(a, b):
+    return Dual(a.val - b.val, a.d0 - b.d0, a.d1 - b.d1, a.d2 - b.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _sub_ds(a, s):
+    return Dual(a.val - s, a.d0, a.d1, a.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _sub_sd(s, b):
+    return Dual(s - b.val, -b.d0, -b.d1, -b.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _mul(a, b):
+    u = a.val
+    v = b.val
+    return Dual(u * v, u * b.d0 + a.d0 * v, u * b.d1 + a.d1 * v, u * b.d2 + a.d2 * v)
+
+
+@njit(cache=True, error_model="numpy")
+def _mul_ds(a, s):
+    return Dual(a.val * s, a.d0 * s, a.d1 * s, a.d2 * s)
+
+
+@njit(cache=True, error_model="numpy")
+def _mul_sd(s, b):
+    return Dual(s * b.val, s * b.d0, s * b.d1, s * b.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _div(a, b):
+    v = b.val
+    q = a.val / v
+    return Dual(q, (a.d0 - q * b.d0) / v, (a.d1 - q * b.d1) / v, (a.d2 - q * b.d2) / v)
+
+
+@njit(cache=True, error_model="numpy")
+def _div_ds(a, s):
+    return Dual(a.val / s, a.d0 / s, a.d1 / s, a.d2 / s)
+
+
+@njit(cache=True, error_model="numpy")
+def _div_sd(s, b):
+    g = -(s / b.val**2)
+    return Dual(s / b.val, g * b.d0, g * b.d1, g * b.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _neg(a):
+    return Dual(-a.val, -a.d0, -a.d1, -a.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _pos(a):
+    return a
+
+
+@njit(cache=True, error_model="numpy")
+def _chain(a, v, g):
+    """Dual with value ``v`` and partials ``g * a.d_k`` (unary chain rule)."""
+    return Dual(v, g * a.d0, g * a.d1, g * a.d2)
+
+
+@njit(cache=True, error_model="numpy")
+def _pown(a, n):
+    v = a.val**n
+    if n == 0:
+        z = _zero_like(a.val)
+        return Dual(v, z, z, z)
+    return _chain(a, v, n * a.val ** (n - 1))
+
+
+@njit(cache=True, error_model="numpy")
+def _abs(a):
+    return _chain(a, abs(a.val), _abs_slope(a.val))
+
+
+@njit(cache=True, error_model="numpy")
+def _sqrt(a):
+    s = math.sqrt(a.val)
+    return _chain(a, s, 0.5 / s)
+
+
+@njit(cache=True, error_model="numpy")
+def _exp(a):
+    e = math.exp(a.val)
+    return _chain(a, e, e)
+
+
+@njit(cache=True, error_model="numpy")
+def _log(a):
+    return _chain(a, math.log(a.val), 1.0 / a.val)
+
+
+@njit(cache=True, error_model="numpy")
+def _sin(a):
+    return _chain(a, math.sin(a.val), math.cos(a.val))
+
+
+@njit(cache=True, error_model="numpy")
+def _cos(a):
+    return _chain(a, math.cos(a.val), -math.sin(a.val))
+
+
+@njit(cache=True, error_model="numpy")
+def _atan(a):
+    return _chain(a, math.atan(a.val), 1.0 / (1.0 + a.val**2))
+
+
+@njit(cache=True, error_model="numpy")
+def _atan2(a, b):
+    """atan2(y = a, x = b): partials (x dy - y dx) / (x² + y²)."""
+    y = a.val
+    x = b.val
+    r2 = y**2 + x**2
+    return Dual(
+        math.atan2(y, x),
+        _atan2_guard(y, x, (x * a.d0 - y * b.d0) / r2),
+        _atan2_guard(y, x, (x * a.d1 - y * b.d1) / r2),
+        _atan2_guard(y, x, (x * a.d2 - y * b.d2) / r2),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _atan2_ds(a, s):
+    y = a.val
+    return _chain(a, math.atan2(y, s), _atan2_guard(y, s, s / (y**2 + s**2)))
+
+
+@njit(cache=True, error_model="numpy")
+def _atan2_sd(s, b):
+    x = b.val
+    return _chain(b, math.atan2(s, x), _atan2_guard(s, x, -(s / (s**2 + x**2))))
+
+
+# ----------------------------------------------------------------------------------------
+# Overloads of operators and math functions
+# ----------------------------------------------------------------------------------------
+def _register_binary(fn, dd, ds, sd):
+    """Overload ``fn(a, b)`` for Dual∘Dual, Dual∘scalar and scalar∘Dual."""
+
+    @overload(fn)
+    def _ol(a, b):
+        if _is_dual(a) and _is_dual(b):
+            if a.comp == b.comp:
+                return lambda a, b: dd(a, b)
+            return None
+        if _is_dual(a) and _is_scalar_for(a, b):
+            return lambda a, b: ds(a, b)
+        if _is_dual(b) and _is_scalar_for(b, a):
+            return lambda a, b: sd(a, b)
+        return None
+
+    return _ol
+
+
+def _register_unary(fn, kernel):
+    @overload(fn)
+    def _ol(a):
+        if _is_dual(a):
+            return lambda a: kernel(a)
+        return None
+
+    return _ol
+
+
+for _fn, _kernels in (
+    (operator.add, (_add, _add_ds, _add_sd)),
+    (operator.iadd, (_add, _add_ds, _add_sd)),
+    (operator.sub, (_sub, _sub_ds, _sub_sd)),
+    (operator.isub, (_sub, _sub_ds, _sub_sd)),
+    (operator.mul, (_mul, _mul_ds, _mul_sd)),
+    (operator.imul, (_mul, _mul_ds, _mul_sd)),
+    (operator.truediv, (_div, _div_ds, _div_sd)),
+    (operator.itruediv, (_div, _div_ds, _div_sd)),
+    (math.atan2, (_atan2, _atan2_ds, _atan2_sd)),
+):
+    _register_binary(_fn, *_kernels)
+
+for _fn, _kernel in (
+    (operator.neg, _neg),
+    (operator.pos, _pos),
+    (abs, _abs),
+    (math.fabs, _abs),
+    (math.sqrt, _sqrt),
+    (math.exp, _exp),
+    (math.log, _log),
+    (math.sin, _sin),
+    (math.cos, _cos),
+    (math.atan, _atan),
+):
+    _register_unary(_fn, _kernel)
+
+
+def _ol_pow_impl(a, n):
+    if _is_dual(a) and isinstance(n, types.Integer):
+        return lambda a, n: _pown(a, n)
+    return None
+
+
+overload(operator.pow)(_ol_pow_impl)
+overload(operator.ipow)(_ol_pow_impl)
+
+
+# ----------------------------------------------------------------------------------------
+# Public helpers
+# ----------------------------------------------------------------------------------------
+def _variables(x0, x1, x2):  # pragma: no cover - typing stub
+    raise NotImplementedError
+
+
+@overload(_variables)
+def _ol_variables(x0, x1, x2):
+    comps = [_comp_of(t) for t in (x0, x1, x2)]
+    if any(t is None for t in comps):
+        return None
+    if interval_type in comps:
+
+        def impl_iv(x0, x1, x2):
+            o = Interval(1.0, 1.0)
+            z = Interval(0.0, 0.0)
+            return (Dual(x0, o, z, z), Dual(x1, z, o, z), Dual(x2, z, z, o))
+
+        return impl_iv
+
+    def impl(x0, x1, x2):
+        return (Dual(x0, 1.0, 0.0, 0.0), Dual(x1, 0.0, 1.0, 0.0), Dual(x2, 0.0, 0.0, 1.0))
+
+    return impl
+
+
+@njit(cache=True)
+def variables(x0, x1, x2):
+    """Three independent variables: Duals seeded with the unit vectors e0, e1, e2
+    (Interval components if any argument is an Interval, else float64)."""
+    return _variables(x0, x1, x2)
+
+
+@njit(cache=True)
+def constant(x):
+    """A Dual with value ``x`` (float or Interval) and zero partials."""
+    z = _zero_like(x)
+    return Dual(x, z, z, z)
+
+
+@njit(cache=True)
+def value(d):
+    """The value component of a Dual."""
+    return d.val
+
+
+@njit(cache=True)
+def partials(d):
+    """The partials ``(d0, d1, d2)`` of a Dual."""
+    return (d.d0, d.d1, d.d2)

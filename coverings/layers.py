@@ -1,0 +1,131 @@
+"""Compute every covering layer of a scene (the files the viewer and ``placement`` read).
+
+* ``tripod_workspace`` / ``tripod_area`` (frame 1) and ``tripod_link_collisions``:
+  :func:`coverings.workspace.tripod_workspace`;
+* ``tripod_workspace_swept`` / ``tripod_area_swept`` (frame 0): the union over the tilt
+  φ ∈ [φ_min, φ_max] in steps of ``covering.phi_step`` (paper: 0°-90°, 2°) of the frame-1
+  sets moved into frame 0 (eq. 18) — re-voxelised from sub-cell points, not by rotating
+  cells. Note: points far from the tilt axis move ρ·Δφ between two steps (20 mm at
+  ρ = 0.6 m for 2°), so the union of steps is a sampling of the continuous sweep;
+* ``serial_workspace`` / ``serial_area`` (the arm's plane frame):
+  :func:`coverings.serial_workspace.serial_workspace`.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from kinematics.params import DEG, Scene
+from kinematics.tripod import frame1_transform
+
+from .serial_workspace import serial_workspace
+from .store import LAYERS, Layer, layer_path, save_layer
+from .voxels import VoxelSet
+from .workspace import tripod_workspace
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[float, str], None]
+
+
+def phi_values(scene: Scene) -> np.ndarray:
+    """The tilt angles of the sweep [rad]: φ_min, φ_min + step, ..., φ_max."""
+    lo, hi = scene.tripod.phi_range
+    step = scene.covering.phi_step
+    n = int(np.floor((hi - lo) / step + 1e-9)) + 1
+    vals = lo + step * np.arange(n)
+    if hi - vals[-1] > 1e-12:
+        vals = np.append(vals, hi)
+    return vals
+
+
+def sweep(scene: Scene, vox: VoxelSet, *, subsample: int = 2, progress=None) -> VoxelSet:
+    """Union over the φ sweep of ``vox`` (frame 1) moved into frame 0."""
+    tp = scene.tripod
+    out = VoxelSet.empty(vox.delta, frame="frame0")
+    phis = phi_values(scene)
+    for i, phi in enumerate(phis):
+        rot, t = frame1_transform(float(phi), tp.base_offset_x, tp.base_offset_y)
+        out = out | vox.transformed(rot, t, subsample=subsample, frame="frame0")
+        if progress is not None:
+            progress((i + 1) / len(phis), f"φ = {phi / DEG:.1f}°")
+    return out
+
+
+def compute_layers(
+    scene: Scene, names=None, *, progress: Progress | None = None
+) -> dict[str, Layer]:
+    """Compute the named layers (default: all) for ``scene``."""
+    names = list(names or LAYERS)
+    unknown = set(names) - set(LAYERS)
+    if unknown:
+        raise ValueError(f"unknown layer(s) {sorted(unknown)}; known: {sorted(LAYERS)}")
+    t0 = time.perf_counter()
+
+    def rep(lo, hi):
+        def f(frac, msg):
+            if progress is not None:
+                progress(lo + (hi - lo) * frac, msg)
+
+        return f
+
+    out: dict[str, Layer] = {}
+    delta = scene.covering.delta
+    need_tripod = [n for n in names if n.startswith("tripod")]
+    if need_tripod:
+        ws = tripod_workspace(
+            scene, area=any("area" in n for n in need_tripod), progress=rep(0.0, 0.5)
+        )
+        meta = {"figures": ws.figures(), "colliding_pairs": ws.stats.get("colliding_pairs")}
+        tri = {
+            "tripod_workspace": (ws.inner, ws.boundary),
+            "tripod_area": (ws.area_inner, ws.area_boundary),
+            "tripod_link_collisions": (ws.collisions, VoxelSet.empty(delta, frame="frame1")),
+        }
+        for n, (a, b) in tri.items():
+            if n in names:
+                out[n] = Layer(n, "frame1", a, b, dict(meta))
+        swept = [n for n in names if n.endswith("_swept")]
+        for k, n in enumerate(swept):
+            base = tri[n.removesuffix("_swept")]
+            lo = 0.5 + 0.35 * k / len(swept)
+            hi = 0.5 + 0.35 * (k + 1) / len(swept)
+            inner = sweep(scene, base[0], progress=rep(lo, (lo + hi) / 2))
+            possible = sweep(scene, base[0] | base[1], progress=rep((lo + hi) / 2, hi))
+            out[n] = Layer(
+                n, "frame0", inner, possible - inner,
+                {"phi_deg": [float(p / DEG) for p in phi_values(scene)]},
+            )  # fmt: skip
+    if any(n.startswith("serial") for n in names):
+        if progress is not None:
+            progress(0.9, "serial arm")
+        sw = serial_workspace(scene)
+        meta = {"figures": sw.figures()}
+        if "serial_workspace" in names:
+            out["serial_workspace"] = Layer("serial_workspace", "serial", sw.inner, sw.boundary,
+                                            dict(meta))  # fmt: skip
+        if "serial_area" in names:
+            out["serial_area"] = Layer("serial_area", "serial", sw.area_inner,
+                                       sw.area_boundary, dict(meta))  # fmt: skip
+    if progress is not None:
+        progress(1.0, f"done in {time.perf_counter() - t0:.1f} s")
+    return out
+
+
+def compute_and_save(
+    scene: Scene,
+    names=None,
+    directory: str | os.PathLike | None = None,
+    *,
+    progress: Progress | None = None,
+) -> dict[str, Layer]:
+    """Compute the layers and write them next to each other (see :mod:`coverings.store`)."""
+    layers = compute_layers(scene, names, progress=progress)
+    for name, layer in layers.items():
+        save_layer(layer, layer_path(scene, name, directory), scene)
+    return layers

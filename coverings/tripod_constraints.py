@@ -1,0 +1,174 @@
+"""The tripod's constraints in (z, ψ, θ), evaluated over boxes by interval arithmetic.
+
+Proven on each box (interval enclosures of the kinematics formulas of
+:mod:`kinematics.tripod`, compiled for :class:`~coverings.interval.Interval`):
+
+* leg lengths, eq. (8): l_min ≤ l_i ≤ l_max, i = 1..3 (flag bits 0-2);
+* the joint angles at E_i, eqs (29)-(32): β ∈ [β_min, β_max] as
+  cos β_max ≤ cos β ≤ cos β_min (bits 3-11);
+* the singularity condition, eqs (27)-(28): sign(det J) = the required sign, strictly
+  (det J = 0 is singular) (bit 12).
+
+Link intersections are *not* proven on boxes: like the paper, they are checked at the
+grid nodes of each box (:mod:`coverings.workspace`), and reported apart.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from kinematics.params import TripodParams
+from kinematics.tripod import (
+    det3,
+    jacobian_rows,
+    joint_angle_cosines,
+    leg_length,
+    platform_centre,
+    platform_rotation,
+)
+
+from .interval import Interval, lower, upper
+from .paving import INNER, OUTSIDE, UNDECIDED
+
+BIT_LEG = 1  # << i
+BIT_BETA = 1 << 3  # << (3 i + j)
+BIT_DET = 1 << 12
+CONSTRAINT_NAMES = (
+    [f"leg{i + 1}" for i in range(3)]
+    + [f"beta{i + 1}^({j + 1})" for i in range(3) for j in range(3)]
+    + ["det J sign"]
+)
+
+# packed parameters
+P_r, P_R, P_LMIN, P_LMAX, P_SIGN, P_CBMIN, P_CBMAX, P_USE_BETA, P_DET_MARGIN = range(9)
+
+#: Margins of the float point test (:func:`point_feasible`): far above the rounding error of
+#: the formulas (~1e-15 relative), so a point passing them is feasible for certain.
+LEG_MARGIN = 1e-9  # m
+COS_MARGIN = 1e-9
+DET_MARGIN = 1e-12  # det K [m^3]
+
+
+@dataclass(frozen=True)
+class TripodConstraints:
+    """Which constraints a covering proves. det_sign: -1 / +1, or 0 to ignore det J."""
+
+    tripod: TripodParams
+    det_sign: int = -1
+    joint_angles: bool = True
+
+    def packed(self, margins: bool = False) -> np.ndarray:
+        """Parameter vector for the kernels; ``margins`` shrinks the feasible set by the
+        point-test margins (for float evaluation at nodes)."""
+        t = self.tripod
+        p = np.zeros(9)
+        p[P_r], p[P_R] = t.platform_radius, t.base_radius
+        p[P_LMIN], p[P_LMAX] = t.leg_min, t.leg_max
+        p[P_SIGN] = float(self.det_sign)
+        p[P_CBMIN], p[P_CBMAX] = math.cos(t.joint_angle_min), math.cos(t.joint_angle_max)
+        p[P_USE_BETA] = 1.0 if self.joint_angles else 0.0
+        if margins:
+            p[P_LMIN] += LEG_MARGIN
+            p[P_LMAX] -= LEG_MARGIN
+            p[P_CBMIN] -= COS_MARGIN
+            p[P_CBMAX] += COS_MARGIN
+            p[P_DET_MARGIN] = DET_MARGIN
+        return p
+
+    def classifier(self):
+        """A :data:`coverings.paving.Classifier` for :func:`coverings.paving.pave`."""
+        p = self.packed()
+
+        def classify(lo, hi, todo, codes, flags):
+            _classify_kernel(lo, hi, todo, p, codes, flags)
+
+        return classify
+
+
+@njit(cache=True)
+def classify_box(z, psi, theta, p, todo):
+    """(code, undecided bits) of one box given as Intervals z [m], ψ, θ [rad] (or floats: a
+    point). Only the constraints whose bit is set in ``todo`` are evaluated."""
+    r = p[P_r]
+    R = p[P_R]
+    lmin = p[P_LMIN]
+    lmax = p[P_LMAX]
+    m = platform_rotation(psi, theta)
+    o = platform_centre(m, z, r)
+    undecided = 0
+    for i in range(3):
+        if not todo & (BIT_LEG << i):
+            continue
+        li = leg_length(m, o, r, R, i)
+        lo_ = lower(li)
+        hi_ = upper(li)
+        if lo_ > lmax or hi_ < lmin:
+            return OUTSIDE, BIT_LEG << i
+        if not (lo_ >= lmin and hi_ <= lmax):
+            undecided |= BIT_LEG << i
+    if p[P_USE_BETA] != 0.0 and todo & (((1 << 9) - 1) * BIT_BETA):
+        cbmin = p[P_CBMIN]
+        cbmax = p[P_CBMAX]
+        for i in range(3):
+            cb = joint_angle_cosines(m, o, r, R, i)
+            for j in range(3):
+                if not todo & (BIT_BETA << (3 * i + j)):
+                    continue
+                lo_ = lower(cb[j])
+                hi_ = upper(cb[j])
+                if lo_ > cbmin or hi_ < cbmax:
+                    return OUTSIDE, BIT_BETA << (3 * i + j)
+                if not (lo_ >= cbmax and hi_ <= cbmin):
+                    undecided |= BIT_BETA << (3 * i + j)
+    sign = p[P_SIGN]
+    if sign != 0.0 and todo & BIT_DET:
+        d = det3(jacobian_rows(psi, theta, z, r, R)) * sign
+        if upper(d) <= 0.0:
+            return OUTSIDE, BIT_DET
+        if not lower(d) > p[P_DET_MARGIN]:
+            undecided |= BIT_DET
+    return (INNER if undecided == 0 else UNDECIDED), undecided
+
+
+@njit(cache=True, parallel=True)
+def _classify_kernel(lo, hi, todo, p, codes, flags):
+    for b in prange(lo.shape[0]):
+        c, f = classify_box(
+            Interval(lo[b, 0], hi[b, 0]),
+            Interval(lo[b, 1], hi[b, 1]),
+            Interval(lo[b, 2], hi[b, 2]),
+            p,
+            todo[b],
+        )
+        codes[b] = c
+        flags[b] = f
+
+
+@njit(cache=True, parallel=True)
+def _classify_points_kernel(x, p, codes, flags):
+    for b in prange(x.shape[0]):
+        c, f = classify_box(x[b, 0], x[b, 1], x[b, 2], p, np.int64(-1))
+        codes[b] = c
+        flags[b] = f
+
+
+def classify_points(
+    constraints: TripodConstraints, x, *, margins: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """Point feasibility by float evaluation of the same formulas: codes (N,) — INNER =
+    feasible, OUTSIDE = infeasible, UNDECIDED = within the margins of a bound (only with
+    ``margins``, or exactly on a bound) — and flags (N,)."""
+    x = np.ascontiguousarray(np.atleast_2d(x), dtype=np.float64)
+    codes = np.empty(x.shape[0], dtype=np.int8)
+    flags = np.empty(x.shape[0], dtype=np.int64)
+    _classify_points_kernel(x, constraints.packed(margins), codes, flags)
+    return codes, flags
+
+
+def point_feasible(constraints: TripodConstraints, x) -> np.ndarray:
+    """(N,) bool: points (N, 3) feasible with the margins (so feasible for certain)."""
+    return classify_points(constraints, x, margins=True)[0] == INNER

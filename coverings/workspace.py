@@ -1,0 +1,437 @@
+"""The tripod's workspace (end effector O', eqs 7, 19) and technological area (every point of
+every link axis), from a covering of (z, ψ, θ) (paper Sections 5, 6).
+
+From the covering (:mod:`coverings.paving` with :mod:`coverings.tripod_constraints`):
+
+* **nodes**: the points of a regular lattice in (z, ψ, θ) — steps chosen from a bound on
+  how fast O' and the link points move (:func:`node_steps`), so that neighbouring nodes
+  map at most δ/oversample apart — that fall in inner or boundary boxes (each lattice node
+  belongs to exactly one box: boxes tile space and are taken half-open).
+* **link intersections** are checked at the nodes (tripod-internal pairs, the batched
+  kernel of :mod:`kinematics.interference`), as the paper does — not proven on boxes. Nodes
+  of inner boxes whose links intersect are kept apart (``collisions``).
+* **workspace, inner** voxels: O'(node) for intersection-free nodes proven feasible — nodes
+  of inner boxes, and nodes of boundary boxes that pass the float point test with margins
+  far above rounding error (:func:`coverings.tripod_constraints.point_feasible`). Each such
+  voxel holds a point proven reachable.
+* **workspace, possible** voxels: every voxel meeting the interval enclosure of O' over a
+  lattice cell of an inner or boundary box — a guaranteed outer approximation of the
+  reachable set (modulo link intersections); *boundary* = possible − inner.
+* **technological area** (sampled, like the paper): the points of the legs, platform edges,
+  base edges and the tool axis OO' at spacing ≤ δ/2 along each link, for every
+  intersection-free node; inner from proven nodes, boundary from the other nodes of
+  boundary boxes. The
+  turntable is a box, not a link axis: it is not part of the area (the interference check
+  handles it). Legs are rasterised through their own plane: each leg stays in the vertical
+  plane through D_i, so the set of its E_i positions is 2-D; it is deduplicated on a fine
+  grid (δ/4) and each cell is joined to D_i.
+
+All voxel sets are in frame 1 (the tripod base frame, which tilts with φ).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit, prange
+
+from kinematics.interference import check_batch
+from kinematics.model import CellModel
+from kinematics.params import Scene
+from kinematics.tripod import (
+    LEG_DIRS,
+    platform_centre,
+    platform_joint,
+    platform_rotation,
+    tool_point,
+)
+
+from .interval import Interval, lower, upper
+from .paving import Paving, pave
+from .tripod_constraints import TripodConstraints, point_feasible
+from .voxels import VoxelSet
+
+log = logging.getLogger(__name__)
+
+_NODE_BATCH = 1_000_000  # nodes per link-check batch (memory: 80 B per node)
+
+
+def node_steps(scene: Scene, oversample: float = 1.0) -> np.ndarray:
+    """Lattice steps (Δz [m], Δψ, Δθ [rad]) such that O' and every platform point move at
+    most δ/oversample between neighbouring nodes.
+
+    Bounds: |∂O'/∂z| = 1; a rotation of the platform by dψ turns its normal by dψ and, with
+    the induced dα, moves its points (at most r from O) by ≤ r(1 + |∂α/∂ψ|)dψ, while O
+    moves by ≤ r(1 + |∂α/∂ψ|)dψ (eqs 2-3); |∂α/∂ψ| ≤ 1.1 for |ψ|, |θ| ≤ 95°.
+    So |∂P/∂ψ| ≤ h + 2·2.1·r for any platform or tool point P.
+    """
+    t = scene.tripod
+    lip_angle = t.tool_offset + 4.2 * t.platform_radius
+    d = scene.covering.delta / oversample
+    return np.array([d, d / lip_angle, d / lip_angle])
+
+
+def covering_box(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lo, hi, scale) of the initial box in (z, ψ, θ) from the scene's ranges."""
+    t = scene.tripod
+    lo = np.array([t.z_range[0], t.psi_range[0], t.theta_range[0]])
+    hi = np.array([t.z_range[1], t.psi_range[1], t.theta_range[1]])
+    a = scene.covering.angle_scale
+    return lo, hi, np.array([1.0, a, a])
+
+
+def cover_tripod(scene: Scene, constraints: TripodConstraints | None = None,
+                 progress=None) -> Paving:  # fmt: skip
+    """Covering of the scene's (z, ψ, θ) box at δ = scene.covering.delta."""
+    constraints = constraints or TripodConstraints(scene.tripod, det_sign=scene.tripod.det_sign)
+    lo, hi, scale = covering_box(scene)
+    return pave(
+        constraints.classifier(), lo, hi, scale=scale, delta=scene.covering.delta,
+        names=("z", "psi", "theta"), initial_splits=(4, 4, 4), progress=progress,
+    )  # fmt: skip
+
+
+# ------------------------------------------------------------------------ lattice nodes
+
+
+@njit(cache=True)
+def _axis_range(lo, hi, org, step, top):
+    """Lattice indices i with lo <= org + i·step < hi (and = hi if hi is the top)."""
+    i0 = math.ceil((lo - org) / step - 1e-9)
+    if hi >= top:
+        i1 = math.floor((hi - org) / step + 1e-9)
+    else:
+        i1 = math.ceil((hi - org) / step - 1e-9) - 1
+    return i0, max(i1, i0 - 1)
+
+
+@njit(cache=True, parallel=True)
+def _count_nodes(lo, hi, org, step, top, counts):
+    for b in prange(lo.shape[0]):
+        n = 1
+        for k in range(3):
+            i0, i1 = _axis_range(lo[b, k], hi[b, k], org[k], step[k], top[k])
+            n *= i1 - i0 + 1
+        counts[b] = n
+
+
+@njit(cache=True, parallel=True)
+def _fill_nodes(lo, hi, org, step, top, offsets, nodes, box_of):
+    for b in prange(lo.shape[0]):
+        a0, a1 = _axis_range(lo[b, 0], hi[b, 0], org[0], step[0], top[0])
+        b0, b1 = _axis_range(lo[b, 1], hi[b, 1], org[1], step[1], top[1])
+        c0, c1 = _axis_range(lo[b, 2], hi[b, 2], org[2], step[2], top[2])
+        w = offsets[b]
+        for i in range(a0, a1 + 1):
+            for j in range(b0, b1 + 1):
+                for k in range(c0, c1 + 1):
+                    nodes[w, 0] = min(org[0] + i * step[0], top[0])
+                    nodes[w, 1] = min(org[1] + j * step[1], top[1])
+                    nodes[w, 2] = min(org[2] + k * step[2], top[2])
+                    box_of[w] = b
+                    w += 1
+
+
+def lattice_nodes(lo, hi, org, step, top) -> tuple[np.ndarray, np.ndarray]:
+    """Lattice nodes inside boxes [lo, hi] (n, 3): (nodes (m, 3), box index (m,))."""
+    counts = np.empty(lo.shape[0], dtype=np.int64)
+    _count_nodes(lo, hi, org, step, top, counts)
+    offsets = np.zeros(lo.shape[0] + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    nodes = np.empty((offsets[-1], 3))
+    box_of = np.empty(offsets[-1], dtype=np.int64)
+    _fill_nodes(lo, hi, org, step, top, offsets, nodes, box_of)
+    return nodes, box_of
+
+
+# ------------------------------------------------------------------------ dense grids
+
+
+@dataclass
+class Grid:
+    """A dense boolean grid of voxels: index (i, j, k) of the set = origin + array index."""
+
+    origin: np.ndarray  # (3,) int64
+    mask: np.ndarray  # (nx, ny, nz) uint8
+    delta: float
+
+    @classmethod
+    def around(cls, lo_m, hi_m, delta: float) -> Grid:
+        o = np.floor(np.asarray(lo_m) / delta + 0.5).astype(np.int64) - 1
+        e = np.floor(np.asarray(hi_m) / delta + 0.5).astype(np.int64) + 1
+        return cls(o, np.zeros(tuple(e - o + 1), dtype=np.uint8), delta)
+
+    def voxels(self, frame: str = "frame1") -> VoxelSet:
+        return VoxelSet.from_dense(self.mask.astype(bool), self.origin, self.delta, frame=frame)
+
+
+@njit(cache=True, inline="always")
+def _mark(mask, org, inv_d, x, y, z):
+    i = np.int64(math.floor(x * inv_d + 0.5)) - org[0]
+    j = np.int64(math.floor(y * inv_d + 0.5)) - org[1]
+    k = np.int64(math.floor(z * inv_d + 0.5)) - org[2]
+    if 0 <= i < mask.shape[0] and 0 <= j < mask.shape[1] and 0 <= k < mask.shape[2]:
+        mask[i, j, k] = 1
+        return True
+    return False
+
+
+@njit(cache=True, parallel=True)
+def _mark_tool(nodes, use, r, h, mask, org, inv_d):
+    """O'(node) into mask for nodes with use[n]; returns the number that fell outside."""
+    lost = 0
+    for n in prange(nodes.shape[0]):
+        if not use[n]:
+            continue
+        m = platform_rotation(nodes[n, 1], nodes[n, 2])
+        o = platform_centre(m, nodes[n, 0], r)
+        p = tool_point(m, o, h)
+        if not _mark(mask, org, inv_d, p[0], p[1], p[2]):
+            lost += 1
+    return lost
+
+
+@njit(cache=True, parallel=True)
+def _mark_tool_enclosures(lo, hi, step, r, h, mask, org, delta):
+    """Mark every voxel meeting the interval enclosure of O' over each lattice cell of the
+    boxes (cells: the box split into ceil(width/step) parts per axis)."""
+    for b in prange(lo.shape[0]):
+        nz = max(1, math.ceil((hi[b, 0] - lo[b, 0]) / step[0] - 1e-9))
+        npsi = max(1, math.ceil((hi[b, 1] - lo[b, 1]) / step[1] - 1e-9))
+        nth = max(1, math.ceil((hi[b, 2] - lo[b, 2]) / step[2] - 1e-9))
+        wz = (hi[b, 0] - lo[b, 0]) / nz
+        wp = (hi[b, 1] - lo[b, 1]) / npsi
+        wt = (hi[b, 2] - lo[b, 2]) / nth
+        for a in range(npsi):
+            p0 = lo[b, 1] + a * wp
+            psi = Interval(p0, hi[b, 1] if a == npsi - 1 else p0 + wp)
+            for c in range(nth):
+                t0 = lo[b, 2] + c * wt
+                theta = Interval(t0, hi[b, 2] if c == nth - 1 else t0 + wt)
+                m = platform_rotation(psi, theta)
+                for e in range(nz):
+                    z0 = lo[b, 0] + e * wz
+                    z = Interval(z0, hi[b, 0] if e == nz - 1 else z0 + wz)
+                    o = platform_centre(m, z, r)
+                    p = tool_point(m, o, h)
+                    i0 = np.int64(math.floor(lower(p[0]) / delta + 0.5)) - org[0]
+                    i1 = np.int64(math.floor(upper(p[0]) / delta + 0.5)) - org[0]
+                    j0 = np.int64(math.floor(lower(p[1]) / delta + 0.5)) - org[1]
+                    j1 = np.int64(math.floor(upper(p[1]) / delta + 0.5)) - org[1]
+                    k0 = np.int64(math.floor(lower(p[2]) / delta + 0.5)) - org[2]
+                    k1 = np.int64(math.floor(upper(p[2]) / delta + 0.5)) - org[2]
+                    for i in range(max(i0, 0), min(i1, mask.shape[0] - 1) + 1):
+                        for j in range(max(j0, 0), min(j1, mask.shape[1] - 1) + 1):
+                            for k in range(max(k0, 0), min(k1, mask.shape[2] - 1) + 1):
+                                mask[i, j, k] = 1
+
+
+@njit(cache=True, inline="always")
+def _mark_segment(mask, org, inv_d, p, q, spacing):
+    n = max(1, np.int64(math.ceil(math.sqrt((q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2
+                                             + (q[2] - p[2]) ** 2) / spacing)))  # fmt: skip
+    for s in range(n + 1):
+        t = s / n
+        _mark(mask, org, inv_d, p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]),
+              p[2] + t * (q[2] - p[2]))  # fmt: skip
+
+
+@njit(cache=True, parallel=True)
+def _mark_area_nodes(nodes, use, r, h, spacing, mask, org, inv_d, emask, e_org, inv_de):
+    """Platform edges and tool axis of every used node into mask; E_i in-plane positions
+    (ρ, z) into emask[i] (leg i's plane, fine grid)."""
+    for n in prange(nodes.shape[0]):
+        if not use[n]:
+            continue
+        m = platform_rotation(nodes[n, 1], nodes[n, 2])
+        o = platform_centre(m, nodes[n, 0], r)
+        e0 = platform_joint(m, o, r, 0)
+        e1 = platform_joint(m, o, r, 1)
+        e2 = platform_joint(m, o, r, 2)
+        _mark_segment(mask, org, inv_d, e0, e1, spacing)
+        _mark_segment(mask, org, inv_d, e1, e2, spacing)
+        _mark_segment(mask, org, inv_d, e2, e0, spacing)
+        _mark_segment(mask, org, inv_d, o, tool_point(m, o, h), spacing)
+        for i in range(3):
+            e = e0 if i == 0 else (e1 if i == 1 else e2)
+            rho = e[0] * LEG_DIRS[i][0] + e[1] * LEG_DIRS[i][1]
+            a = np.int64(math.floor(rho * inv_de + 0.5)) - e_org[0]
+            c = np.int64(math.floor(e[2] * inv_de + 0.5)) - e_org[1]
+            if 0 <= a < emask.shape[1] and 0 <= c < emask.shape[2]:
+                emask[i, a, c] = 1
+
+
+@njit(cache=True, parallel=True)
+def _mark_legs(emask, e_org, de, R, spacing, mask, org, inv_d):
+    """Join D_i to every marked in-plane E cell of leg i (cell centre)."""
+    for a in prange(emask.shape[1]):
+        for i in range(3):
+            ux = LEG_DIRS[i][0]
+            uy = LEG_DIRS[i][1]
+            d = (R * ux, R * uy, 0.0)
+            for c in range(emask.shape[2]):
+                if emask[i, a, c]:
+                    rho = (a + e_org[0]) * de
+                    zz = (c + e_org[1]) * de
+                    _mark_segment(mask, org, inv_d, d, (rho * ux, rho * uy, zz), spacing)
+
+
+# ------------------------------------------------------------------------ the workspace
+
+
+@dataclass(frozen=True)
+class TripodWorkspace:
+    """Workspace and technological area of the tripod in frame 1 (see module docstring)."""
+
+    paving: Paving
+    constraints: TripodConstraints
+    inner: VoxelSet  # O' voxels proven to contain a reachable point (intersection-free)
+    boundary: VoxelSet  # outer enclosure minus inner
+    collisions: VoxelSet  # O' of inner-box nodes where tripod links intersect
+    area_inner: VoxelSet  # technological area from inner-box nodes
+    area_boundary: VoxelSet  # ... from boundary-box nodes, minus area_inner
+    stats: dict = field(default_factory=dict)
+
+    def figures(self) -> dict[str, float]:
+        d3 = self.inner.delta**3
+        return {
+            "workspace_certain_m3": self.inner.count * d3,
+            "workspace_possible_m3": (self.inner.count + self.boundary.count) * d3,
+            "link_collision_m3": self.collisions.count * d3,
+            "area_certain_m3": self.area_inner.count * d3,
+            "area_possible_m3": (self.area_inner.count + self.area_boundary.count) * d3,
+            **{k: v for k, v in self.stats.items() if isinstance(v, int | float)},
+        }
+
+
+def tripod_workspace(
+    scene: Scene,
+    constraints: TripodConstraints | None = None,
+    *,
+    check_links: bool = True,
+    area: bool = True,
+    oversample: float = 1.0,
+    paving: Paving | None = None,
+    progress=None,
+) -> TripodWorkspace:
+    """Compute the workspace (and technological area) of the scene's tripod in frame 1."""
+    tp = scene.tripod
+    delta = scene.covering.delta
+    constraints = constraints or TripodConstraints(tp, det_sign=tp.det_sign)
+    stats: dict = {}
+    t0 = time.perf_counter()
+
+    def report(frac, msg):
+        if progress is not None:
+            progress(frac, msg)
+
+    if paving is None:
+        paving = cover_tripod(scene, constraints, progress=lambda f, m: report(0.4 * f, m))
+    stats["covering_s"] = paving.seconds
+    stats["inner_boxes"] = paving.n_inner
+    stats["boundary_boxes"] = paving.n_boundary
+    stats["box_evaluations"] = paving.evaluations
+    lo0, hi0, _ = covering_box(scene)
+    step = node_steps(scene, oversample)
+    r, R, h = tp.platform_radius, tp.base_radius, tp.tool_offset
+
+    report(0.4, "lattice nodes")
+    t1 = time.perf_counter()
+    n_in = paving.n_inner
+    all_lo = np.ascontiguousarray(np.concatenate([paving.inner_lo, paving.boundary_lo]))
+    all_hi = np.ascontiguousarray(np.concatenate([paving.inner_hi, paving.boundary_hi]))
+    nodes, box_of = lattice_nodes(all_lo, all_hi, lo0, step, hi0)
+    # proven feasible: nodes of inner boxes, and nodes of boundary boxes that pass the
+    # float point test with margins (far above rounding error)
+    proven = box_of < n_in
+    bnd = ~proven
+    proven[bnd] = point_feasible(constraints, nodes[bnd])
+    stats["nodes"] = int(nodes.shape[0])
+    stats["nodes_in_inner_boxes"] = int((box_of < n_in).sum())
+    stats["nodes_proven"] = int(proven.sum())
+
+    # link intersections at nodes (tripod-internal pairs)
+    free = np.ones(nodes.shape[0], dtype=bool)
+    pair_counts: dict[str, int] = {}
+    if check_links and nodes.shape[0]:
+        report(0.45, f"link intersections at {nodes.shape[0]} nodes")
+        model = CellModel.from_scene(scene, pairs="tripod")
+        q = np.zeros((min(_NODE_BATCH, nodes.shape[0]), 10))
+        for s in range(0, nodes.shape[0], _NODE_BATCH):
+            e = min(s + _NODE_BATCH, nodes.shape[0])
+            qq = q[: e - s]
+            qq[:, :3] = nodes[s:e]
+            res = check_batch(model, qq)
+            free[s:e] = ~res.collide
+            for i in np.flatnonzero(res.collide)[:100000]:
+                for p in res.colliding_pairs(int(i)):
+                    name = model.pair_name(p)
+                    pair_counts[name] = pair_counts.get(name, 0) + 1
+        stats["nodes_with_link_intersections"] = int((~free).sum())
+        stats["proven_nodes_with_link_intersections"] = int((~free & proven).sum())
+    stats["colliding_pairs"] = dict(sorted(pair_counts.items(), key=lambda kv: -kv[1]))
+    stats["nodes_s"] = time.perf_counter() - t1
+
+    report(0.6, "end-effector voxels")
+    t2 = time.perf_counter()
+    ext = r + h + 2 * delta
+    g_lo = np.array([-ext, -ext, lo0[0] - h - 2 * delta])
+    g_hi = np.array([ext, ext, hi0[0] + h + 2 * delta])
+    inv_d = 1.0 / delta
+    g_inner = Grid.around(g_lo, g_hi, delta)
+    g_coll = Grid.around(g_lo, g_hi, delta)
+    g_poss = Grid.around(g_lo, g_hi, delta)
+    lost = _mark_tool(nodes, proven & free, r, h, g_inner.mask, g_inner.origin, inv_d)
+    _mark_tool(nodes, proven & ~free, r, h, g_coll.mask, g_coll.origin, inv_d)
+    _mark_tool_enclosures(all_lo, all_hi, step, r, h, g_poss.mask, g_poss.origin, delta)
+    if lost:
+        raise RuntimeError(f"{lost} end-effector points fell outside the voxel grid (bug)")
+    inner = g_inner.voxels()
+    possible = g_poss.voxels() | inner
+    collisions = g_coll.voxels()
+    stats["workspace_s"] = time.perf_counter() - t2
+
+    area_inner = area_boundary = VoxelSet.empty(delta, frame="frame1")
+    if area:
+        report(0.75, "technological area")
+        t3 = time.perf_counter()
+        spacing = delta / 2
+        a_ext = max(R, r + h) + 2 * delta
+        a_lo = np.array([-a_ext, -a_ext, min(0.0, lo0[0] - r) - 2 * delta])
+        a_hi = np.array([a_ext, a_ext, hi0[0] + r + h + 2 * delta])
+        de = delta / 4
+        e_lo = np.floor(np.array([-(r + r), lo0[0] - r]) / de).astype(np.int64) - 2
+        e_hi = np.floor(np.array([R + r + r, hi0[0] + r]) / de).astype(np.int64) + 2
+        areas = []
+        for use in (proven & free, ~proven & free):
+            g = Grid.around(a_lo, a_hi, delta)
+            emask = np.zeros((3, *(e_hi - e_lo + 1)), dtype=np.uint8)
+            _mark_area_nodes(nodes, use, r, h, spacing, g.mask, g.origin, inv_d, emask, e_lo,
+                             1.0 / de)  # fmt: skip
+            _mark_legs(emask, e_lo, de, R, spacing, g.mask, g.origin, inv_d)
+            for i in range(3):  # base edges (static, part of the robot)
+                _mark_segment(g.mask, g.origin, inv_d, _base(R, i), _base(R, (i + 1) % 3),
+                              spacing)  # fmt: skip
+            areas.append(g.voxels())
+        area_inner = areas[0]
+        area_boundary = areas[1] - area_inner
+        stats["area_s"] = time.perf_counter() - t3
+    stats["total_s"] = time.perf_counter() - t0
+    return TripodWorkspace(
+        paving=paving,
+        constraints=constraints,
+        inner=inner,
+        boundary=possible - inner,
+        collisions=collisions,
+        area_inner=area_inner,
+        area_boundary=area_boundary,
+        stats=stats,
+    )
+
+
+def _base(R, i):
+    return (R * LEG_DIRS[i][0], R * LEG_DIRS[i][1], 0.0)

@@ -1,0 +1,409 @@
+"""viewer (no browser): the GUI handles driven from Python, exports, layers, `view --once`.
+
+Setting a slider's ``.value`` from Python runs its ``on_update`` callback synchronously —
+the same code a browser slider runs — so the callback logic is tested without a browser.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from coverings.store import Layer, layer_path, save_layer
+from coverings.voxels import VoxelSet
+from kinematics.config import load_scene
+from kinematics.interference import check_detail
+from kinematics.model import LINK_NAMES
+from kinematics.params import MM, Q_FIELDS, from_edge_units, to_edge_units
+from kinematics.tripod import frame1_transform
+from viewer import palette
+from viewer.cell_view import CellView
+from viewer.gui import SCENE_POSE, slider_label
+from viewer.layers_view import MAX_POINTS, display_points
+from viewer.poses import matrix_from_wxyz
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_scene()
+
+
+@pytest.fixture
+def view(scene, tmp_path):
+    v = CellView(
+        scene, port=0, out_dir=tmp_path / "out", layers_dir=tmp_path / "layers",
+        background_layers=False,
+    )  # fmt: skip
+    yield v
+    v.close()
+
+
+def red_parts(view) -> set[str]:
+    return {n for n, p in view.parts.items() if tuple(p.handle.color) == palette.COLLIDING}
+
+
+def red_bodies(view) -> set[str]:
+    return {
+        body
+        for body, parts in view.bodies.items()
+        if any(tuple(p.handle.color) == palette.COLLIDING for p in parts)
+    }
+
+
+# ----------------------------------------------------------------------------- Section 8
+
+
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_section8_poses_from_dropdown(view, scene, index):
+    """Fig. 12a/b/c: red links, listed pairs and clearance text match the kernel."""
+    named = scene.poses[index]
+    view.gui.poses.value = named.name  # fires the dropdown callback
+    assert view.config == named.config
+    rep = check_detail(view.model, named.config.as_array())[0]
+    expected_pairs = [rep.names[p] for p in rep.colliding]
+    expected_bodies = {view.model.body_names[b] for p in rep.colliding for b in rep.pairs[p]}
+    assert red_bodies(view) == expected_bodies
+    status = view.gui.status.content
+    for name in expected_pairs:
+        assert name in status
+    imin = rep.min_index
+    assert f"Minimum clearance: **{rep.clearance[imin] / MM:.1f} mm** ({rep.names[imin]})" in status
+    # the paper's outcome (Section 8)
+    serial = {"serial1", "serial2", "serial3"}
+    tripod = set(LINK_NAMES) - serial
+    if named.expect == "links":
+        assert "Collision" in status
+        assert expected_bodies & serial and expected_bodies & tripod
+        assert red_parts(view) >= {"links/leg2_outer", "links/leg2_inner"}
+    elif named.expect == "free":
+        assert "No collision" in status and not red_parts(view)
+    elif named.expect == "turntable":
+        assert "turntable" in red_bodies(view) and red_bodies(view) & serial
+        assert any("turntable" in n for n in expected_pairs)
+    # clearance marker between the kernel's closest points
+    a, b = rep.closest[imin]
+    line = view.clearance_line
+    assert np.allclose(line.position, a, atol=1e-9)
+    assert line.scale[2] == pytest.approx(max(np.linalg.norm(b - a), 1e-6))
+    assert np.allclose(matrix_from_wxyz(line.wxyz) @ [0, 0, line.scale[2]], b - a, atol=1e-6)
+    assert np.allclose([e.position for e in view.clearance_ends], rep.closest[imin])
+
+
+def test_obstacle_turns_red(scene, tmp_path):
+    from kinematics.params import Box
+
+    serial1 = scene.poses[1].config  # Fig. 12b, a box around the middle of serial1
+    c = (-0.152, 0.044, -0.171)
+    wall = Box("wall", tuple(v - 0.03 for v in c), tuple(v + 0.03 for v in c))
+    sc = dataclasses.replace(scene, obstacles=(wall,))
+    view = CellView(sc, port=0, pose=serial1, out_dir=tmp_path, load_layers=False)
+    try:
+        assert "obstacle:wall" in view.last.red
+        assert tuple(view.bodies["obstacle:wall"][0].handle.color) == palette.COLLIDING
+        assert "serial1–obstacle:wall" in view.gui.status.content
+        view.set_pose(x_s=0.5)  # arm moved away: the box is back to its colour
+        assert tuple(view.bodies["obstacle:wall"][0].handle.color) == palette.OBSTACLE
+    finally:
+        view.close()
+
+
+def test_sliders_from_python_move_between_12b_and_12a(view, scene):
+    view.set_named_pose(1)
+    assert not red_parts(view)
+    target = scene.poses[0].config
+    for f in ("theta1", "theta2", "theta3"):
+        view.gui.sliders[f].value = to_edge_units(f, getattr(target, f))
+    for f in Q_FIELDS:
+        assert getattr(view.config, f) == pytest.approx(getattr(target, f))
+    assert red_bodies(view) >= {"leg2", "serial1"}
+    assert "leg2–serial2" in view.gui.status.content
+    view.gui.reset.value = True  # press Reset
+    assert view.config == view.home
+    assert view.gui.poses.value in (SCENE_POSE, scene.poses[0].name)
+
+
+def test_slider_labels_units_and_ranges(view, scene):
+    s = view.gui.sliders
+    assert s["z"].label == "z [mm]" and s["psi"].label == "ψ [°]" and s["lam"].label == "λ [°]"
+    assert {k: v.label for k, v in s.items()} == {f: slider_label(f) for f in Q_FIELDS}
+    assert s["phi"].min == 0 and s["phi"].max == pytest.approx(90)
+    assert s["theta1"].min == pytest.approx(30) and s["theta1"].max == pytest.approx(60)
+    assert s["x_s"].min == pytest.approx(-1000) and s["z"].max == pytest.approx(700)
+    assert s["phi"].value == pytest.approx(78)
+
+
+def test_unreachable_pose_is_explained(view, scene):
+    view.gui.sliders["z"].value = 700.0  # legs ≈ 762 mm > l_max = 600 mm
+    status = view.gui.status.content
+    assert "cannot take this pose" in status
+    assert "> l_max = 600 mm" in status
+    assert "761.6" in view.gui.readout.content
+    # over-long legs are amber; the telescope shows a gap between tube and rod
+    assert tuple(view.bodies["leg1"][0].handle.color) == palette.LIMIT
+    outer, inner = (p.handle.position for p in view.bodies["leg1"])
+    assert np.linalg.norm(inner - outer) > view.leg_part_length + 1e-3
+    s = view.last
+    assert not s.limits_ok and s.legs.max() > scene.tripod.leg_max
+    # and back to a reachable pose
+    view.gui.sliders["z"].value = 500.0
+    assert "Tripod limits: ok" in view.gui.status.content
+
+
+def test_undefined_kinematics_do_not_break_the_view(view):
+    before = view.bodies["leg1"][0].handle.position.copy()
+    s = view.set_pose(psi=0.0, theta=np.pi)  # α of eq. (1) is 0/0 there
+    assert not s.limits_ok and "undefined" in view.gui.status.content
+    assert np.isfinite(view.bodies["leg1"][0].handle.position).all()
+    assert np.allclose(view.bodies["leg1"][0].handle.position, before)
+    view.reset()
+    assert view.last.limits_ok
+
+
+def test_scripted_api_syncs_sliders_and_frames(view, scene):
+    s = view.set_pose(theta1=from_edge_units("theta1", 40), phi=from_edge_units("phi", 30))
+    assert view.gui.sliders["theta1"].value == pytest.approx(40)
+    assert view.gui.sliders["phi"].value == pytest.approx(30)
+    assert s.config.theta1 == pytest.approx(np.radians(40))
+    # frame 1 turned by φ about Y0; the serial plane frame sits at A'
+    rot, _ = frame1_transform(np.radians(30))
+    assert np.allclose(matrix_from_wxyz(view.frames["frame1"].wxyz), rot, atol=1e-9)
+    c = view.config
+    assert np.allclose(view.frames["serial"].position, [c.x_s, c.y_s, scene.serial.base_height])
+    # legs: outer tube starts at D_i, inner rod ends at E_i
+    from kinematics.interference import link_segments
+
+    seg = link_segments(view.model, c.as_array())[0]
+    for i in range(3):
+        outer, inner = view.bodies[f"leg{i + 1}"]
+        u = (seg[i, 1] - seg[i, 0]) / np.linalg.norm(seg[i, 1] - seg[i, 0])
+        assert np.allclose(outer.handle.position, seg[i, 0])
+        assert np.allclose(inner.handle.position + view.leg_part_length * u, seg[i, 1])
+    # a slider moved beyond its range widens it instead of failing
+    view.set_pose(x_s=-1.5)
+    assert view.gui.sliders["x_s"].min <= -1500
+    with pytest.raises(KeyError):
+        view.set_named_pose("no such pose")
+
+
+def test_update_listener_and_summary(view):
+    seen = []
+    view.add_update_listener(seen.append)
+    s = view.set_named_pose(2)
+    assert seen and seen[-1].config == s.config
+    assert s.collides and "serial1–turntable" in s.colliding
+    assert "colliding pairs (2)" in s.text() and s.seconds > 0
+
+
+# ----------------------------------------------------------------------------- exports
+
+
+def test_exports_glb_metres_stl_millimetres(view):
+    view.set_named_pose(0)
+    view.gui.export_glb.value = True  # press the buttons
+    view.gui.export_stl.value = True
+    files = sorted((view.out_dir).iterdir())
+    glb = next(p for p in files if p.suffix == ".glb")
+    stl = next(p for p in files if p.suffix == ".stl")
+    assert "Wrote" in view.gui.export_status.content
+    g = trimesh.load(glb)
+    m = trimesh.load(stl)
+    assert isinstance(g, trimesh.Scene) and len(g.geometry) >= 13 + 3 + 3
+    gb, mb = np.asarray(g.bounds), np.asarray(m.bounds)
+    assert np.allclose(mb, 1000.0 * gb, rtol=1e-3, atol=0.5)
+    assert 0.5 < np.ptp(gb, axis=0).max() < 3.0  # metres: a cell about a metre across
+    # red colliding link in the GLB colours
+    colours = {tuple(geom.visual.face_colors[0][:3]) for geom in g.geometry.values()}
+    assert palette.COLLIDING in colours
+
+
+def test_screenshot_without_browser_is_reported(view):
+    view.gui.screenshot.value = True
+    assert "PNG failed" in view.gui.export_status.content
+    with pytest.raises(RuntimeError, match="no browser"):
+        view.screenshot()
+
+
+# ----------------------------------------------------------------------------- layers
+
+
+def _layer(name: str, frame: str, centre, n: int = 6, delta: float = 0.005) -> Layer:
+    g = np.arange(n) * delta
+    pts = np.array([(x, y, z) for x in g for y in g for z in g]) + np.asarray(centre)
+    inner = VoxelSet.from_points(pts[: len(pts) // 2], delta, frame=frame)
+    boundary = VoxelSet.from_points(pts[len(pts) // 2 :], delta, frame=frame)
+    return Layer(name, frame, inner, boundary, {})
+
+
+@pytest.fixture
+def layers_dir(scene, tmp_path):
+    d = tmp_path / "layers"
+    save_layer(
+        _layer("tripod_workspace", "frame1", (0, 0, 0.5)),
+        layer_path(scene, "tripod_workspace", d),
+        scene,
+    )
+    save_layer(
+        _layer("serial_workspace", "serial", (0.3, 0, 0.2)),
+        layer_path(scene, "serial_workspace", d),
+        scene,
+    )
+    other = dataclasses.replace(scene, tripod=dataclasses.replace(scene.tripod, base_radius=0.41))
+    save_layer(
+        _layer("tripod_area", "frame1", (0, 0, 0.5)), layer_path(scene, "tripod_area", d), other
+    )
+    return d
+
+
+def test_layers_load_toggle_and_report_missing(scene, layers_dir, tmp_path):
+    view = CellView(scene, port=0, out_dir=tmp_path / "out", layers_dir=layers_dir,
+                    background_layers=False)  # fmt: skip
+    try:
+        lv = view.layers
+        assert set(lv.layers) == {"tripod_workspace", "serial_workspace"}
+        status = lv.status.content
+        assert "**Stale:** tripod_area" in status
+        assert "**Missing:**" in status and "serial_area" in status
+        assert "tripod_workspace_swept" in status
+        assert not lv.recompute.disabled
+        # off by default; toggles enabled only for loaded layers
+        assert all(not h.visible for h in lv.clouds["tripod_workspace"])
+        assert not lv.toggles["tripod_workspace"].disabled
+        assert lv.toggles["tripod_area"].disabled
+        lv.toggles["tripod_workspace"].value = True
+        assert all(h.visible for h in lv.clouds["tripod_workspace"])
+        lv.toggles["tripod_workspace"].value = False
+        assert not any(h.visible for h in lv.clouds["tripod_workspace"])
+        # clouds hang from the frame of their layer: they move with φ / the placement
+        assert lv.clouds["tripod_workspace"][0].name.startswith("/frame1/layers/")
+        assert lv.clouds["serial_workspace"][1].name.startswith("/serial_frame/layers/")
+        assert "tripod_workspace" in lv.legend.content and "boundary" in lv.legend.content
+        # --once style summary names them
+        from viewer.app import once_summary
+
+        text = once_summary(view)
+        assert "layers loaded: serial_workspace, tripod_workspace" in text
+        assert "tripod_area (stale)" in text and "serial_area (missing)" in text
+    finally:
+        view.close()
+
+
+def test_view_starts_without_layer_files(view):
+    lv = view.layers
+    assert not lv.layers and len(lv.problems) == 6
+    assert "**Missing:**" in lv.status.content
+    assert all(t.disabled for t in lv.toggles.values())
+
+
+def test_recompute_button_with_progress(view, scene, monkeypatch):
+    """The button computes the missing layers (coverings.layers.compute_layers, replaced
+    here), reports progress, saves and shows them."""
+    calls, progress_seen = [], []
+
+    def compute_layers(sc, names=None, *, progress=None):
+        calls.append(list(names))
+        out = {}
+        for k, name in enumerate(names):
+            progress(k / len(names), f"computing {name}")
+            progress_seen.append(view.layers.progress.value)
+            frame = {"serial_workspace": "serial", "serial_area": "serial"}.get(name, "frame1")
+            if name.endswith("_swept"):
+                frame = "frame0"
+            out[name] = _layer(name, frame, (0, 0, 0.3))
+        progress(1.0, "done")
+        return out
+
+    fake = types.ModuleType("coverings.layers")
+    fake.compute_layers = compute_layers
+    monkeypatch.setitem(sys.modules, "coverings.layers", fake)
+    missing = set(view.layers.problems)
+    assert len(missing) == 6 and not view.layers.recompute.disabled
+    view.layers.recompute.value = True  # press: runs in a worker thread
+    worker = view.layers._worker
+    assert worker is not None
+    worker.join(30)
+    assert calls == [sorted(missing)]
+    assert progress_seen and max(progress_seen) > 0
+    assert set(view.layers.layers) == set(calls[0]) and not view.layers.problems
+    assert "Recomputed" in view.layers.status.content
+    assert not view.layers.progress.visible
+    for name in calls[0]:
+        assert layer_path(scene, name, view.layers.directory).exists()
+    assert view.layers.clouds["tripod_area_swept"][0].name.startswith("/layers/")
+
+
+def test_recompute_failure_is_shown(view, monkeypatch):
+    fake = types.ModuleType("coverings.layers")
+
+    def broken(*a, **k):
+        raise RuntimeError("boom")
+
+    fake.compute_layers = broken
+    monkeypatch.setitem(sys.modules, "coverings.layers", fake)
+    view.layers.recompute_layers(["tripod_area"], background=False)
+    assert "Recompute failed" in view.layers.status.content and "boom" in view.layers.status.content
+
+
+def test_large_layers_are_subsampled():
+    big = _layer("tripod_workspace", "frame1", (0, 0, 0), n=10)  # 1000 voxels
+    inner, bound, total = display_points(big, limit=100)
+    assert total == 1000 and len(inner) + len(bound) == 100
+    assert len(inner) == 50 and len(bound) == 50
+    assert display_points(big)[2] == 1000 and MAX_POINTS >= 100_000
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _multirobot() -> list[str]:
+    """The installed ``multirobot`` script next to this interpreter, else the module."""
+    exe = Path(sys.executable).with_name("multirobot")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "viewer.cli"]
+
+
+def test_view_once_subprocess(tmp_path):
+    r = subprocess.run(
+        [*_multirobot(), "view", "--once", "--port", "0",
+         "--layers", str(tmp_path), "--pose", "Fig. 12b: no intersection"],
+        capture_output=True, text=True, timeout=120, cwd=tmp_path, env=_env(),
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = r.stdout
+    assert "http://127.0.0.1:" in out
+    assert "pose: z=500" in out and "theta1=40" in out
+    assert "colliding pairs: none" in out
+    assert "layers loaded: none" in out and "(missing)" in out
+
+
+def test_view_once_bad_pose_exit_2(tmp_path):
+    r = subprocess.run(
+        [*_multirobot(), "view", "--once", "--port", "0", "--pose", "nope"],
+        capture_output=True, text=True, timeout=120, cwd=tmp_path, env=_env(),
+    )  # fmt: skip
+    assert r.returncode == 2 and "no pose named" in r.stderr
+
+
+def test_example_script_runs(tmp_path):
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "viewer" / "examples" / "scripted_scene.py"), "--once",
+         "--port", "0", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=120, cwd=tmp_path, env=_env(),
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "minimum clearance" in r.stdout
+    assert any(p.suffix == ".glb" for p in tmp_path.iterdir())

@@ -1,0 +1,57 @@
+"""``multirobot view``: the CLI edge of the viewer (see :class:`viewer.cell_view.CellView`).
+
+Defaults come from the class and the scene file; ``--once`` builds everything, runs one
+interference update, prints a summary and exits (for tests and scripts).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from kinematics.params import ConfigError
+
+from .cell_view import CellView
+
+log = logging.getLogger(__name__)
+
+
+def once_summary(view: CellView) -> str:
+    """URL, pose, colliding pairs, clearance, limits, layers loaded / missing."""
+    s = view.last if view.last is not None else view.update()
+    lines = [f"multirobot view: scene {view.scene.name}, {view.url}", s.text()]
+    lay = view.layers
+    lines.append("layers loaded: " + (", ".join(sorted(lay.layers)) or "none"))
+    if lay.problems:
+        from .layers_view import problem_kind
+
+        lines.append(
+            "layers not shown: "
+            + ", ".join(f"{n} ({problem_kind(r)})" for n, r in sorted(lay.problems.items()))
+        )
+    lines.append(f"update took {s.seconds * 1e3:.2f} ms")
+    return "\n".join(lines)
+
+
+def run_from_args(args) -> int:
+    """Entry point of ``multirobot view`` (args: scene, host, port, layers, pose, once)."""
+    pose = getattr(args, "pose", None)
+    try:
+        view = CellView(
+            args.scene,
+            host=args.host,
+            port=args.port,
+            pose=pose,
+            layers_dir=args.layers,
+            background_layers=not args.once,
+        )
+    except KeyError as exc:  # unknown --pose name
+        raise ConfigError(str(exc.args[0])) from None
+    if args.once:
+        try:
+            print(once_summary(view))  # noqa: T201
+        finally:
+            view.close()
+        return 0
+    print(f"multirobot view: open {view.url}  (Ctrl-C to stop)")  # noqa: T201
+    view.serve()
+    return 0

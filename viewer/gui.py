@@ -1,0 +1,214 @@
+"""The GUI panel of :class:`viewer.cell_view.CellView`: one folder per robot with sliders in
+mm / degrees, named poses, the interference read-out, layers, exports.
+
+Every control calls the same public API a script uses (``set_pose``, ``set_named_pose``,
+``reset``, ``export_*``); after each update the view calls :meth:`CellGui.show`.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from typing import TYPE_CHECKING
+
+import viser
+
+from kinematics.params import MM, Q_FIELDS, Q_UNITS, Configuration, from_edge_units, to_edge_units
+
+if TYPE_CHECKING:
+    from .cell_view import CellView, ViewSummary
+
+log = logging.getLogger(__name__)
+
+#: (folder, fields) in display order
+GROUPS = (
+    ("Tripod", ("z", "psi", "theta", "phi")),
+    ("Serial arm", ("theta1", "theta2", "theta3")),
+    ("Placement", ("x_s", "y_s", "lam")),
+)
+SYMBOLS = {
+    "z": "z", "psi": "ψ", "theta": "θ", "phi": "φ",
+    "theta1": "θ1", "theta2": "θ2", "theta3": "θ3",
+    "x_s": "x_s", "y_s": "y_s", "lam": "λ",
+}  # fmt: skip
+UNIT_SIGN = {"mm": "mm", "deg": "°"}
+STEP = {"mm": 1.0, "deg": 0.5}
+SCENE_POSE = "(start pose)"
+
+
+def slider_label(field: str) -> str:
+    """'z [mm]', 'ψ [°]', ... — the label a slider shows (and tests look for)."""
+    return f"{SYMBOLS[field]} [{UNIT_SIGN[Q_UNITS[Q_FIELDS.index(field)]]}]"
+
+
+def edge_value(field: str, si: float) -> float:
+    """SI -> mm / deg for a slider, rounded to 1e-6 (30.000000000000004° shows as 30)."""
+    return round(to_edge_units(field, si), 6)
+
+
+def slider_ranges(view: CellView) -> dict[str, tuple[float, float]]:
+    """Slider limits (SI) from the scene file, widened to contain every named pose."""
+    sc = view.scene
+    tp, ss, pr = sc.tripod, sc.serial, sc.placement_ranges
+    r = {
+        "z": tp.z_range, "psi": tp.psi_range, "theta": tp.theta_range, "phi": tp.phi_range,
+        "theta1": (ss.joint_min[0], ss.joint_max[0]),
+        "theta2": (ss.joint_min[1], ss.joint_max[1]),
+        "theta3": (ss.joint_min[2], ss.joint_max[2]),
+        "x_s": pr.x_range, "y_s": pr.y_range, "lam": pr.lam_range,
+    }  # fmt: skip
+    for cfg in [view.home, sc.pose, *(p.config for p in sc.poses)]:
+        for f in Q_FIELDS:
+            v = getattr(cfg, f)
+            lo, hi = r[f]
+            r[f] = (min(lo, v), max(hi, v))
+    return r
+
+
+class CellGui:
+    """Handles of every control (for tests and extensions).
+
+    Attributes:
+        sliders: field name (:data:`Q_FIELDS`) -> slider, in mm or degrees.
+        poses: dropdown of the scene's named poses; reset: back to the start pose.
+        status: markdown — colliding pairs, minimum clearance, tripod limits.
+        readout: markdown — leg lengths, O' position.
+        export_glb, export_stl, screenshot: buttons; export_status: markdown.
+        folders: folder name -> folder handle (add controls with ``with gui.folders[..]:``).
+    """
+
+    def __init__(self, view: CellView) -> None:
+        self.view = view
+        gui = view.server.gui
+        self._guard = threading.local()
+        self.sliders: dict[str, viser.GuiSliderHandle[float]] = {}
+        self.folders: dict[str, viser.GuiFolderHandle] = {}
+        ranges = slider_ranges(view)
+        names = [p.name for p in view.scene.poses]
+
+        self.folders["Poses"] = folder = gui.add_folder("Poses")
+        with folder:
+            self.poses = gui.add_dropdown(
+                "Named pose", [SCENE_POSE, *names], initial_value=SCENE_POSE
+            )
+            self.reset = gui.add_button("Reset pose", hint="back to the start pose")
+        self.poses.on_update(self._on_pose_selected)
+        self.reset.on_click(self._on_reset)
+
+        for title, fields in GROUPS:
+            self.folders[title] = folder = gui.add_folder(title)
+            with folder:
+                for f in fields:
+                    unit = Q_UNITS[Q_FIELDS.index(f)]
+                    lo, hi = (edge_value(f, v) for v in ranges[f])
+                    s = gui.add_slider(
+                        slider_label(f), min=lo, max=hi, step=STEP[unit],
+                        initial_value=edge_value(f, getattr(view.config, f)),
+                    )  # fmt: skip
+                    s.on_update(self._slider_callback(f))
+                    self.sliders[f] = s
+
+        self.folders["Interference"] = folder = gui.add_folder("Interference")
+        with folder:
+            self.status = gui.add_markdown("")
+            self.readout = gui.add_markdown("")
+
+        self.folders["Layers"] = folder = gui.add_folder("Layers")
+        with folder:
+            view.layers.build_panel(gui, folder)
+
+        self.folders["Export"] = folder = gui.add_folder("Export", expand_by_default=False)
+        with folder:
+            self.export_glb = gui.add_button("Scene as GLB (m)")
+            self.export_stl = gui.add_button("Scene as STL (mm)")
+            self.screenshot = gui.add_button("Screenshot (PNG)")
+            self.export_status = gui.add_markdown(f"Files go to `{view.out_dir}/`.")
+        self.export_glb.on_click(lambda e: self._export(e, "glb"))
+        self.export_stl.on_click(lambda e: self._export(e, "stl"))
+        self.screenshot.on_click(lambda e: self._export(e, "png"))
+
+        view.add_update_listener(self.show)
+
+    # ------------------------------------------------------------------ GUI -> view
+
+    @property
+    def _syncing(self) -> bool:
+        return getattr(self._guard, "on", False)
+
+    def _slider_callback(self, f: str):
+        def cb(event) -> None:
+            if self._syncing:
+                return
+            self.view.set_pose(**{f: from_edge_units(f, float(event.target.value))})
+
+        return cb
+
+    def _on_reset(self, _event) -> None:
+        self.view.reset()
+
+    def _on_pose_selected(self, event) -> None:
+        if self._syncing:
+            return
+        name = event.target.value
+        if name == SCENE_POSE:
+            self.view.reset()
+        else:
+            self.view.set_named_pose(name)
+
+    def _export(self, event, kind: str) -> None:
+        view = self.view
+        try:
+            if kind == "glb":
+                path = view.export_glb()
+            elif kind == "stl":
+                path = view.export_stl()
+            else:
+                path = view.screenshot(client=event.client)
+        except Exception as exc:  # shown in the panel, never a dead GUI
+            log.exception("export %s failed", kind)
+            self.export_status.content = f"**{kind.upper()} failed:** {exc}"
+            return
+        if event.client is not None:
+            event.client.send_file_download(path.name, path.read_bytes())
+        self.export_status.content = f"Wrote `{path}`."
+
+    # ------------------------------------------------------------------ view -> GUI
+
+    def sync(self, cfg: Configuration) -> None:
+        """Show ``cfg`` on the sliders without triggering their callbacks."""
+        self._guard.on = True
+        try:
+            for f, s in self.sliders.items():
+                v = edge_value(f, getattr(cfg, f))
+                if v < s.min:
+                    s.min = v
+                if v > s.max:
+                    s.max = v
+                s.value = v  # type: ignore[misc]  # viser setter typing
+            match = next((p.name for p in self.view.scene.poses if p.config == cfg), None)
+            if match is None and cfg == self.view.home:
+                match = SCENE_POSE
+            if match is not None:
+                self.poses.value = match  # type: ignore[misc]
+        finally:
+            self._guard.on = False
+
+    def show(self, s: ViewSummary) -> None:
+        """Refresh the interference panel from an update's summary."""
+        lines = []
+        if s.colliding:
+            lines.append(f"**Collision: {len(s.colliding)} pair(s)**\n")
+            lines += [f"- {n}: {c / MM:.1f} mm" for n, c in zip(s.colliding, s.colliding_clearance)]
+            lines.append("")
+        else:
+            lines.append("**No collision**\n")
+        lines.append(f"Minimum clearance: **{s.min_clearance / MM:.1f} mm** ({s.min_pair})\n")
+        if s.limits_ok:
+            lines.append("Tripod limits: ok")
+        else:
+            lines.append("**Tripod cannot take this pose** (drawn anyway):\n")
+            lines += [f"- {m}" for m in s.limit_messages]
+        self.status.content = "\n".join(lines)
+        legs = ", ".join(f"{v / MM:.1f}" for v in s.legs)
+        tp = ", ".join(f"{v / MM:.1f}" for v in s.tool_point)
+        self.readout.content = f"Legs l1, l2, l3: {legs} mm\n\nO' (frame 0): ({tp}) mm"

@@ -1,0 +1,51 @@
+"""Colours of the viewer (RGB 0-255). Red means collision and nothing else is reddish, so
+a picture can be checked for collisions by counting red pixels."""
+
+from __future__ import annotations
+
+COLLIDING = (230, 25, 25)  # a body in a colliding pair
+LIMIT = (255, 170, 0)  # a leg outside [l_min, l_max] (amber)
+
+LEG_OUTER = (60, 100, 165)  # tripod leg, outer tube (from D_i)
+LEG_INNER = (135, 170, 215)  # tripod leg, inner rod (from E_i)
+TRIANGLE = (95, 115, 150)  # platform / base triangle edges
+TOOL = (55, 60, 70)  # the end-effector axis O O'
+SERIAL = (35, 150, 115)  # serial arm links
+GRIPPER = (25, 105, 80)  # its last link
+PLATE = (170, 180, 195)
+TURNTABLE = (175, 165, 145)
+OBSTACLE = (140, 110, 185)
+COLUMN = (120, 120, 125)
+CLEARANCE = (200, 0, 200)  # magenta line between the two closest points
+
+#: layer name -> (inner, boundary) colours
+LAYERS = {
+    "tripod_workspace": ((40, 110, 220), (150, 190, 250)),
+    "tripod_area": ((0, 160, 185), (130, 215, 225)),
+    "tripod_workspace_swept": ((70, 80, 200), (165, 170, 240)),
+    "tripod_area_swept": ((0, 130, 150), (120, 190, 200)),
+    "serial_workspace": ((40, 160, 70), (160, 220, 165)),
+    "serial_area": ((190, 160, 0), (235, 215, 120)),
+}
+DEFAULT_LAYER = ((110, 110, 110), (190, 190, 190))
+
+
+def link_color(name: str) -> tuple[int, int, int]:
+    """Resting colour of a link by name (:data:`kinematics.model.LINK_NAMES`)."""
+    if name.startswith("leg"):
+        return LEG_OUTER
+    if name.startswith(("platform", "base")):
+        return TRIANGLE
+    if name == "tool":
+        return TOOL
+    if name == "serial3":
+        return GRIPPER
+    return SERIAL
+
+
+def layer_colors(name: str) -> tuple[tuple[int, int, int], tuple[int, int, int]]:
+    return LAYERS.get(name, DEFAULT_LAYER)
+
+
+def css(rgb) -> str:
+    return "rgb({},{},{})".format(*rgb)
