@@ -69,7 +69,7 @@ from numba.extending import (
     unbox,
 )
 
-from .interval import Interval, IntervalType, hull, interval_type, lower, upper
+from .interval import Interval, IntervalType, has_nan, hull, interval_type, lower, upper
 
 __all__ = [
     "Dual",
@@ -250,13 +250,42 @@ def _is_scalar_for(dual_t, s) -> bool:
 
 
 # ----------------------------------------------------------------------------------------
-# Component-type helpers (dispatch on float vs Interval)
+# Component operations (dispatch on float vs Interval)
+#
+# For Interval components two things keep Dual[Interval] fast and tight: (1) exact-zero
+# shortcuts, so structural zeros (e.g. ∂z/∂ψ of the seeds) stay [0, 0] instead of being
+# widened to [-5e-324, 5e-324] by each operation; (2) bounds of magnitude below _TINY are
+# moved outward to ±_TINY or 0, so no subnormal numbers enter the arithmetic (subnormal
+# operands cost ~100 cycles per operation on x86). Both are exact or outward: sound.
 # ----------------------------------------------------------------------------------------
-def _zero_like(x):  # pragma: no cover - typing stub, only usable in jitted code
+_TINY = 1e-300  # far above the subnormal range (< 2.2e-308), far below any used magnitude
+
+
+def _cl(x):  # pragma: no cover - typing stubs, only usable in jitted code
     raise NotImplementedError
 
 
-def _one_like(x):  # pragma: no cover
+def _m(a, b):  # pragma: no cover
+    raise NotImplementedError
+
+
+def _a(a, b):  # pragma: no cover
+    raise NotImplementedError
+
+
+def _s(a, b):  # pragma: no cover
+    raise NotImplementedError
+
+
+def _d(a, b):  # pragma: no cover
+    raise NotImplementedError
+
+
+def _zero_like(x):  # pragma: no cover
+    raise NotImplementedError
+
+
+def _like(s, x):  # pragma: no cover
     raise NotImplementedError
 
 
@@ -268,18 +297,118 @@ def _atan2_guard(y, x, g):  # pragma: no cover
     raise NotImplementedError
 
 
+@njit(cache=True)
+def _clean(x):
+    """``x`` with bounds of magnitude in (0, _TINY) moved outward to ±_TINY or 0."""
+    lo = x.lo
+    hi = x.hi
+    if -_TINY < lo < _TINY and lo != 0.0:
+        lo = -_TINY if lo < 0.0 else 0.0
+    if -_TINY < hi < _TINY and hi != 0.0:
+        hi = _TINY if hi > 0.0 else 0.0
+    return Interval(lo, hi)
+
+
+@njit(cache=True)
+def _is_zero(x):
+    """True if ``x`` (Interval or number) is exactly 0 / [0, 0]."""
+    return lower(x) == 0.0 and upper(x) == 0.0
+
+
+@njit(cache=True)
+def _has_zero(x):
+    """True unless ``x`` (Interval or number) is certainly nonzero (NaN -> True)."""
+    return not (lower(x) > 0.0 or upper(x) < 0.0)
+
+
+def _iv_and_iv(a, b) -> bool:
+    return isinstance(a, IntervalType) and isinstance(b, IntervalType)
+
+
+def _any_iv(*ts) -> bool:
+    return any(isinstance(t, IntervalType) for t in ts)
+
+
+@overload(_cl)
+def _ol_cl(x):
+    if isinstance(x, IntervalType):
+        return lambda x: _clean(x)
+    return lambda x: x
+
+
+@overload(_m)
+def _ol_m(a, b):
+    if not _any_iv(a, b):
+        return lambda a, b: a * b
+
+    def impl(a, b):
+        if (_is_zero(a) and not has_nan(b)) or (_is_zero(b) and not has_nan(a)):
+            return Interval(0.0, 0.0)  # 0 * x = 0 for every real x
+        return _clean(a * b)
+
+    return impl
+
+
+@overload(_a)
+def _ol_a(a, b):
+    if not _any_iv(a, b):
+        return lambda a, b: a + b
+    if _iv_and_iv(a, b):
+
+        def impl(a, b):
+            if _is_zero(a):
+                return b
+            if _is_zero(b):
+                return a
+            return _clean(a + b)
+
+        return impl
+    return lambda a, b: _clean(a + b)
+
+
+@overload(_s)
+def _ol_s(a, b):
+    if not _any_iv(a, b):
+        return lambda a, b: a - b
+    if _iv_and_iv(a, b):
+
+        def impl(a, b):
+            if _is_zero(b):
+                return a
+            if _is_zero(a):
+                return -b
+            return _clean(a - b)
+
+        return impl
+    return lambda a, b: _clean(a - b)
+
+
+@overload(_d)
+def _ol_d(a, b):
+    if not _any_iv(a, b):
+        return lambda a, b: a / b
+
+    def impl(a, b):
+        if _is_zero(a) and not _has_zero(b):
+            return Interval(0.0, 0.0)
+        return _clean(a / b)
+
+    return impl
+
+
+@overload(_like)
+def _ol_like(s, x):
+    """Scalar ``s`` as an Interval if ``x`` is one (so that ``s**2`` is rounded outward)."""
+    if isinstance(x, IntervalType) and not isinstance(s, IntervalType):
+        return lambda s, x: hull(s, s)
+    return lambda s, x: s
+
+
 @overload(_zero_like)
 def _ol_zero_like(x):
     if isinstance(x, IntervalType):
         return lambda x: Interval(0.0, 0.0)
     return lambda x: 0.0
-
-
-@overload(_one_like)
-def _ol_one_like(x):
-    if isinstance(x, IntervalType):
-        return lambda x: Interval(1.0, 1.0)
-    return lambda x: 1.0
 
 
 @overload(_abs_slope)
@@ -288,7 +417,7 @@ def _ol_abs_slope(v):
     if isinstance(v, IntervalType):
 
         def impl(v):
-            if math.isnan(v.lo) or math.isnan(v.hi):
+            if has_nan(v):
                 return Interval(_NAN, _NAN)
             if v.lo >= 0.0:
                 return Interval(1.0, 1.0)
@@ -324,71 +453,81 @@ def _ol_atan2_guard(y, x, g):
 
 
 # ----------------------------------------------------------------------------------------
-# Kernels: value and partials with the component type's operations
+# Kernels: value and partials with the component operations above
 # ----------------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
 def _add(a, b):
-    return Dual(a.val + b.val, a.d0 + b.d0, a.d1 + b.d1, a.d2 + b.d2)
+    return Dual(_a(a.val, b.val), _a(a.d0, b.d0), _a(a.d1, b.d1), _a(a.d2, b.d2))
 
 
 @njit(cache=True, error_model="numpy")
 def _add_ds(a, s):
-    return Dual(a.val + s, a.d0, a.d1, a.d2)
+    return Dual(_a(a.val, s), a.d0, a.d1, a.d2)
 
 
 @njit(cache=True, error_model="numpy")
 def _add_sd(s, b):
-    return Dual(s + b.val, b.d0, b.d1, b.d2)
+    return Dual(_a(s, b.val), b.d0, b.d1, b.d2)
 
 
 @njit(cache=True, error_model="numpy")
 def _sub(a, b):
-    return Dual(a.val - b.val, a.d0 - b.d0, a.d1 - b.d1, a.d2 - b.d2)
+    return Dual(_s(a.val, b.val), _s(a.d0, b.d0), _s(a.d1, b.d1), _s(a.d2, b.d2))
 
 
 @njit(cache=True, error_model="numpy")
 def _sub_ds(a, s):
-    return Dual(a.val - s, a.d0, a.d1, a.d2)
+    return Dual(_s(a.val, s), a.d0, a.d1, a.d2)
 
 
 @njit(cache=True, error_model="numpy")
 def _sub_sd(s, b):
-    return Dual(s - b.val, -b.d0, -b.d1, -b.d2)
+    return Dual(_s(s, b.val), -b.d0, -b.d1, -b.d2)
 
 
 @njit(cache=True, error_model="numpy")
 def _mul(a, b):
     u = a.val
     v = b.val
-    return Dual(u * v, u * b.d0 + a.d0 * v, u * b.d1 + a.d1 * v, u * b.d2 + a.d2 * v)
+    return Dual(
+        _m(u, v),
+        _a(_m(u, b.d0), _m(a.d0, v)),
+        _a(_m(u, b.d1), _m(a.d1, v)),
+        _a(_m(u, b.d2), _m(a.d2, v)),
+    )
 
 
 @njit(cache=True, error_model="numpy")
 def _mul_ds(a, s):
-    return Dual(a.val * s, a.d0 * s, a.d1 * s, a.d2 * s)
+    return Dual(_m(a.val, s), _m(a.d0, s), _m(a.d1, s), _m(a.d2, s))
 
 
 @njit(cache=True, error_model="numpy")
 def _mul_sd(s, b):
-    return Dual(s * b.val, s * b.d0, s * b.d1, s * b.d2)
+    return Dual(_m(s, b.val), _m(s, b.d0), _m(s, b.d1), _m(s, b.d2))
 
 
 @njit(cache=True, error_model="numpy")
 def _div(a, b):
     v = b.val
-    q = a.val / v
-    return Dual(q, (a.d0 - q * b.d0) / v, (a.d1 - q * b.d1) / v, (a.d2 - q * b.d2) / v)
+    q = _d(a.val, v)
+    return Dual(
+        q,
+        _d(_s(a.d0, _m(q, b.d0)), v),
+        _d(_s(a.d1, _m(q, b.d1)), v),
+        _d(_s(a.d2, _m(q, b.d2)), v),
+    )
 
 
 @njit(cache=True, error_model="numpy")
 def _div_ds(a, s):
-    return Dual(a.val / s, a.d0 / s, a.d1 / s, a.d2 / s)
+    return Dual(_d(a.val, s), _d(a.d0, s), _d(a.d1, s), _d(a.d2, s))
 
 
 @njit(cache=True, error_model="numpy")
 def _div_sd(s, b):
-    g = -(s / b.val**2)
-    return Dual(s / b.val, g * b.d0, g * b.d1, g * b.d2)
+    g = -_d(s, _cl(b.val**2))
+    return Dual(_d(s, b.val), _m(g, b.d0), _m(g, b.d1), _m(g, b.d2))
 
 
 @njit(cache=True, error_model="numpy")
@@ -404,7 +543,7 @@ def _pos(a):
 @njit(cache=True, error_model="numpy")
 def _chain(a, v, g):
     """Dual with value ``v`` and partials ``g * a.d_k`` (unary chain rule)."""
-    return Dual(v, g * a.d0, g * a.d1, g * a.d2)
+    return Dual(_cl(v), _m(g, a.d0), _m(g, a.d1), _m(g, a.d2))
 
 
 @njit(cache=True, error_model="numpy")
@@ -413,7 +552,7 @@ def _pown(a, n):
     if n == 0:
         z = _zero_like(a.val)
         return Dual(v, z, z, z)
-    return _chain(a, v, n * a.val ** (n - 1))
+    return _chain(a, v, _m(n, _cl(a.val ** (n - 1))))
 
 
 @njit(cache=True, error_model="numpy")
@@ -423,34 +562,39 @@ def _abs(a):
 
 @njit(cache=True, error_model="numpy")
 def _sqrt(a):
-    s = math.sqrt(a.val)
-    return _chain(a, s, 0.5 / s)
+    s = _cl(math.sqrt(a.val))
+    return _chain(a, s, _d(0.5, s))
 
 
 @njit(cache=True, error_model="numpy")
 def _exp(a):
-    e = math.exp(a.val)
+    e = _cl(math.exp(a.val))
     return _chain(a, e, e)
 
 
 @njit(cache=True, error_model="numpy")
 def _log(a):
-    return _chain(a, math.log(a.val), 1.0 / a.val)
+    return _chain(a, math.log(a.val), _d(1.0, a.val))
 
 
 @njit(cache=True, error_model="numpy")
 def _sin(a):
-    return _chain(a, math.sin(a.val), math.cos(a.val))
+    return _chain(a, math.sin(a.val), _cl(math.cos(a.val)))
 
 
 @njit(cache=True, error_model="numpy")
 def _cos(a):
-    return _chain(a, math.cos(a.val), -math.sin(a.val))
+    return _chain(a, math.cos(a.val), -_cl(math.sin(a.val)))
 
 
 @njit(cache=True, error_model="numpy")
 def _atan(a):
-    return _chain(a, math.atan(a.val), 1.0 / (1.0 + a.val**2))
+    return _chain(a, math.atan(a.val), _d(1.0, _a(1.0, _cl(a.val**2))))
+
+
+@njit(cache=True, error_model="numpy")
+def _atan2_part(y, x, dy, dx, r2):
+    return _atan2_guard(y, x, _d(_s(_m(x, dy), _m(y, dx)), r2))
 
 
 @njit(cache=True, error_model="numpy")
@@ -458,25 +602,29 @@ def _atan2(a, b):
     """atan2(y = a, x = b): partials (x dy - y dx) / (x² + y²)."""
     y = a.val
     x = b.val
-    r2 = y**2 + x**2
+    r2 = _a(_cl(y**2), _cl(x**2))
     return Dual(
-        math.atan2(y, x),
-        _atan2_guard(y, x, (x * a.d0 - y * b.d0) / r2),
-        _atan2_guard(y, x, (x * a.d1 - y * b.d1) / r2),
-        _atan2_guard(y, x, (x * a.d2 - y * b.d2) / r2),
+        _cl(math.atan2(y, x)),
+        _atan2_part(y, x, a.d0, b.d0, r2),
+        _atan2_part(y, x, a.d1, b.d1, r2),
+        _atan2_part(y, x, a.d2, b.d2, r2),
     )
 
 
 @njit(cache=True, error_model="numpy")
 def _atan2_ds(a, s):
     y = a.val
-    return _chain(a, math.atan2(y, s), _atan2_guard(y, s, s / (y**2 + s**2)))
+    s2 = _like(s, y) ** 2
+    g = _atan2_guard(y, s, _d(s, _a(_cl(y**2), s2)))
+    return _chain(a, math.atan2(y, s), g)
 
 
 @njit(cache=True, error_model="numpy")
 def _atan2_sd(s, b):
     x = b.val
-    return _chain(b, math.atan2(s, x), _atan2_guard(s, x, -(s / (s**2 + x**2))))
+    s2 = _like(s, x) ** 2
+    g = _atan2_guard(s, x, -_d(s, _a(s2, _cl(x**2))))
+    return _chain(b, math.atan2(s, x), g)
 
 
 # ----------------------------------------------------------------------------------------

@@ -25,6 +25,7 @@ from kinematics.tripod import frame1_transform
 
 from .serial_workspace import serial_workspace
 from .store import LAYERS, Layer, layer_path, save_layer
+from .tripod_constraints import TripodConstraints
 from .voxels import VoxelSet
 from .workspace import tripod_workspace
 
@@ -58,9 +59,14 @@ def sweep(scene: Scene, vox: VoxelSet, *, subsample: int = 2, progress=None) -> 
 
 
 def compute_layers(
-    scene: Scene, names=None, *, progress: Progress | None = None
+    scene: Scene,
+    names=None,
+    *,
+    progress: Progress | None = None,
+    constraints: TripodConstraints | None = None,
 ) -> dict[str, Layer]:
-    """Compute the named layers (default: all) for ``scene``."""
+    """Compute the named layers (default: all) for ``scene``; ``constraints`` overrides the
+    tripod constraints implied by the scene (det J sign, joint angles)."""
     names = list(names or LAYERS)
     unknown = set(names) - set(LAYERS)
     if unknown:
@@ -79,9 +85,17 @@ def compute_layers(
     need_tripod = [n for n in names if n.startswith("tripod")]
     if need_tripod:
         ws = tripod_workspace(
-            scene, area=any("area" in n for n in need_tripod), progress=rep(0.0, 0.5)
+            scene,
+            constraints,
+            area=any("area" in n for n in need_tripod),
+            progress=rep(0.0, 0.5),
         )
-        meta = {"figures": ws.figures(), "colliding_pairs": ws.stats.get("colliding_pairs")}
+        c = ws.constraints
+        meta = {
+            "figures": ws.figures(),
+            "colliding_pairs": ws.stats.get("colliding_pairs"),
+            "constraints": {"det_sign": c.det_sign, "joint_angles": c.joint_angles},
+        }
         tri = {
             "tripod_workspace": (ws.inner, ws.boundary),
             "tripod_area": (ws.area_inner, ws.area_boundary),
@@ -123,9 +137,10 @@ def compute_and_save(
     directory: str | os.PathLike | None = None,
     *,
     progress: Progress | None = None,
+    constraints: TripodConstraints | None = None,
 ) -> dict[str, Layer]:
     """Compute the layers and write them next to each other (see :mod:`coverings.store`)."""
-    layers = compute_layers(scene, names, progress=progress)
+    layers = compute_layers(scene, names, progress=progress, constraints=constraints)
     for name, layer in layers.items():
         save_layer(layer, layer_path(scene, name, directory), scene)
     return layers

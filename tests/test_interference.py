@@ -19,7 +19,7 @@ import pytest
 from kinematics.config import DEFAULT_SCENE, load_scene, scene_from_dict
 from kinematics.interference import check_batch, check_detail, link_segments
 from kinematics.model import KIND_CAPSULE, LINK_NAMES, SERIAL_LINKS, TRIPOD_LINKS, CellModel
-from kinematics.params import DEG, MM, Box, Q_FIELDS
+from kinematics.params import DEG, MM, Q_FIELDS, Box
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -232,7 +232,8 @@ def test_detail_closest_points(model):
     for i, rep in enumerate(reps):
         gap = np.linalg.norm(rep.closest[:, 1] - rep.closest[:, 0], axis=1)
         assert np.abs(gap[caps] - rsum[caps] - rep.clearance[caps]).max() <= 1e-14
-        assert np.abs(gap[~caps] - model.radii[model.pairs[~caps, 0]] - rep.clearance[~caps]).max() <= 1e-14
+        ra = model.radii[model.pairs[~caps, 0]]
+        assert np.abs(gap[~caps] - ra - rep.clearance[~caps]).max() <= 1e-14
         # closest points lie on their segments
         for p in range(0, model.n_pairs, 5):
             a = model.pairs[p, 0]

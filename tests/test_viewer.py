@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from coverings.store import Layer, layer_path, save_layer
+from coverings.store import LAYERS, Layer, layer_path, save_layer
 from coverings.voxels import VoxelSet
 from kinematics.config import load_scene
 from kinematics.interference import check_detail
@@ -299,7 +299,7 @@ def test_layers_load_toggle_and_report_missing(scene, layers_dir, tmp_path):
 
 def test_view_starts_without_layer_files(view):
     lv = view.layers
-    assert not lv.layers and len(lv.problems) == 6
+    assert not lv.layers and set(lv.problems) == set(LAYERS)
     assert "**Missing:**" in lv.status.content
     assert all(t.disabled for t in lv.toggles.values())
 
@@ -315,10 +315,7 @@ def test_recompute_button_with_progress(view, scene, monkeypatch):
         for k, name in enumerate(names):
             progress(k / len(names), f"computing {name}")
             progress_seen.append(view.layers.progress.value)
-            frame = {"serial_workspace": "serial", "serial_area": "serial"}.get(name, "frame1")
-            if name.endswith("_swept"):
-                frame = "frame0"
-            out[name] = _layer(name, frame, (0, 0, 0.3))
+            out[name] = _layer(name, LAYERS[name][0], (0, 0, 0.3))
         progress(1.0, "done")
         return out
 
@@ -326,7 +323,7 @@ def test_recompute_button_with_progress(view, scene, monkeypatch):
     fake.compute_layers = compute_layers
     monkeypatch.setitem(sys.modules, "coverings.layers", fake)
     missing = set(view.layers.problems)
-    assert len(missing) == 6 and not view.layers.recompute.disabled
+    assert missing == set(LAYERS) and not view.layers.recompute.disabled
     view.layers.recompute.value = True  # press: runs in a worker thread
     worker = view.layers._worker
     assert worker is not None
@@ -407,3 +404,21 @@ def test_example_script_runs(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "minimum clearance" in r.stdout
     assert any(p.suffix == ".glb" for p in tmp_path.iterdir())
+
+
+def test_only_collisions_are_red():
+    """The browser test counts red pixels: no other colour of the viewer may look red."""
+
+    def reddish(rgb) -> bool:
+        r, g, b = rgb
+        return r > 110 and r > 2.2 * g and r > 2.2 * b
+
+    others = [
+        v for k, v in vars(palette).items()
+        if k.isupper() and k != "COLLIDING" and isinstance(v, tuple) and len(v) == 3
+    ]  # fmt: skip
+    others += [c for pair in palette.LAYERS.values() for c in pair]
+    assert reddish(palette.COLLIDING)
+    assert others and not any(reddish(c) for c in others)
+    for name in LAYERS:
+        assert name in palette.LAYERS, f"no colours for layer {name}"

@@ -22,6 +22,7 @@ CLEARANCE = (200, 0, 200)  # magenta line between the two closest points
 LAYERS = {
     "tripod_workspace": ((40, 110, 220), (150, 190, 250)),
     "tripod_area": ((0, 160, 185), (130, 215, 225)),
+    "tripod_link_collisions": ((150, 60, 170), (205, 160, 215)),
     "tripod_workspace_swept": ((70, 80, 200), (165, 170, 240)),
     "tripod_area_swept": ((0, 130, 150), (120, 190, 200)),
     "serial_workspace": ((40, 160, 70), (160, 220, 165)),
