@@ -196,6 +196,39 @@ def _legs_centred(z, psi, theta, r, R):
     )
 
 
+@njit(cache=True, error_model="numpy")
+def _leg_point(z, psi, theta, r, R, i):
+    m = platform_rotation(Interval(psi), Interval(theta))
+    return leg_length(m, platform_centre(m, Interval(z), r), r, R, i)
+
+
+@njit(cache=True, error_model="numpy")
+def _leg_baumann(d, z, psi, theta, r, R, i):
+    z0, z1 = _baumann(z.lo, z.hi, d.d0.lo, d.d0.hi)
+    p0, p1 = _baumann(psi.lo, psi.hi, d.d1.lo, d.d1.hi)
+    t0, t1 = _baumann(theta.lo, theta.hi, d.d2.lo, d.d2.hi)
+    lo = lower(
+        _mean_value(_leg_point(z0, p0, t0, r, R, i), d.d0, d.d1, d.d2, z, psi, theta, z0, p0, t0)
+    )
+    hi = upper(
+        _mean_value(_leg_point(z1, p1, t1, r, R, i), d.d0, d.d1, d.d2, z, psi, theta, z1, p1, t1)
+    )
+    if not lo <= hi:  # NaN
+        return d.val
+    return meet(d.val, Interval(lo, hi))
+
+
+@njit(cache=True, error_model="numpy")
+def _legs_baumann(z, psi, theta, r, R):
+    dz, dp, dt = variables(z, psi, theta)
+    d = _legs(dz, dp, dt, r, R)
+    return (
+        _leg_baumann(d[0], z, psi, theta, r, R, 0),
+        _leg_baumann(d[1], z, psi, theta, r, R, 1),
+        _leg_baumann(d[2], z, psi, theta, r, R, 2),
+    )
+
+
 def _legs_impl(z, psi, theta, r, R):  # pragma: no cover - typing stub
     raise NotImplementedError
 

@@ -203,6 +203,7 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
         link_diameter=s.num("link_diameter_mm", ds.link_diameter / MM) * MM,
         base_height=s.num("base_height_mm", ds.base_height / MM) * MM,
         plane_offset=s.num("plane_offset_deg", ds.plane_offset / DEG) * DEG,
+        lambda_sign=_integral("serial.lambda_sign", s.num("lambda_sign", ds.lambda_sign)),
     )
     s.done()
 

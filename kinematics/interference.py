@@ -36,7 +36,7 @@ from .segments import (
     segment_box,
     segment_segment,
 )
-from .serial import place_planar, planar_points_from_sincos
+from .serial import arm_angle, place_planar, planar_points_from_sincos
 from .sincos import sincos
 from .tripod import to_frame0, to_frame1, tripod_points_from_sincos
 
@@ -92,20 +92,21 @@ def _put_sincos(sc, k, i, x):
 @njit(cache=True, error_model="numpy", inline="always")
 def _chunk_points(q, i0, m, g, sc, P, P0, need0):
     """Joint points of configurations i0..i0+m-1 into P (12, 3, C) (frame 1) and, if
-    need0, P0 (frame 0). sc (2, 7, C) receives sin/cos of ψ, θ, φ, λ+offset, θ1, θ1+θ2,
+    need0, P0 (frame 0). sc (2, 7, C) receives sin/cos of ψ, θ, φ, the arm angle, θ1, θ1+θ2,
     θ1+θ2+θ3 (vectorised, :func:`kinematics.sincos.sincos`). Written without loops over
     tuples so that LLVM vectorises over the configurations."""
     # a view starting at row 0: loop indices are then provably >= 0, so numba's
     # negative-index wraparound folds away and LLVM vectorises the loops
     qc = q[i0 : i0 + m]
     off = g[M.G_OFF]
+    lsign = g[M.G_LSIGN]
     for i in range(m):
         row = i
         t12 = qc[row, 4] + qc[row, 5]
         _put_sincos(sc, 0, i, qc[row, 1])
         _put_sincos(sc, 1, i, qc[row, 2])
         _put_sincos(sc, 2, i, qc[row, 3])
-        _put_sincos(sc, 3, i, qc[row, 9] + off)
+        _put_sincos(sc, 3, i, arm_angle(qc[row, 9], off, lsign))
         _put_sincos(sc, 4, i, qc[row, 4])
         _put_sincos(sc, 5, i, t12)
         _put_sincos(sc, 6, i, t12 + qc[row, 6])

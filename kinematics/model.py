@@ -64,7 +64,8 @@ G_R, G_r, G_h, G_X0, G_Y0 = 0, 1, 2, 3, 4
 G_S1, G_S2, G_S3, G_ZA, G_OFF = 5, 6, 7, 8, 9
 G_TT_LO = 10  # 10, 11, 12
 G_TT_HI = 13  # 13, 14, 15
-N_G = 16
+G_LSIGN = 16
+N_G = 17
 
 KIND_CAPSULE, KIND_TURNTABLE, KIND_OBSTACLE = 0, 1, 2
 
@@ -167,7 +168,7 @@ class CellModel:
         geom[G_R], geom[G_r], geom[G_h] = tp.base_radius, tp.platform_radius, tp.tool_offset
         geom[G_X0], geom[G_Y0] = tp.base_offset_x, tp.base_offset_y
         geom[G_S1 : G_S3 + 1] = ss.link_lengths
-        geom[G_ZA], geom[G_OFF] = ss.base_height, ss.plane_offset
+        geom[G_ZA], geom[G_OFF], geom[G_LSIGN] = ss.base_height, ss.plane_offset, ss.lambda_sign
         lo, hi = tt.box_frame1()
         geom[G_TT_LO : G_TT_LO + 3] = lo
         geom[G_TT_HI : G_TT_HI + 3] = hi

@@ -168,16 +168,19 @@ class SerialParams:
 
     Mounting convention (the paper leaves it open): the base joint A' sits at
     (x_s, y_s, base_height) in frame 0; the arm moves in the vertical plane through A'
-    whose horizontal unit vector is u = (cos(λ + plane_offset), sin(λ + plane_offset), 0);
+    whose horizontal unit vector is u = (cos a, sin a, 0), a = lambda_sign·λ + plane_offset;
     eqs (54)-(55) give a joint point as A' + f1·u + f2·Z0 (θ1 measured from the horizontal).
+    lambda_sign = -1 reads λ as the turn of the tripod's frame relative to the serial
+    platform's (clockwise seen from +Z); see README "Notes on the paper".
     """
 
     link_lengths: tuple[float, float, float] = (400 * MM, 265 * MM, 35 * MM)
     joint_min: tuple[float, float, float] = (30 * DEG, 30 * DEG, -180 * DEG)
     joint_max: tuple[float, float, float] = (60 * DEG, 60 * DEG, 180 * DEG)
     link_diameter: float = 30 * MM
-    base_height: float = -300 * MM
+    base_height: float = -235 * MM
     plane_offset: float = 0.0
+    lambda_sign: int = -1
 
     def __post_init__(self) -> None:
         if len(self.link_lengths) != 3:
@@ -200,6 +203,8 @@ class SerialParams:
         _check_positive("serial.link_diameter_mm", self.link_diameter)
         _check_finite("serial.base_height_mm", self.base_height, "mm")
         _check_finite("serial.plane_offset_deg", self.plane_offset, "deg")
+        if self.lambda_sign not in (-1, 1):
+            raise ConfigError(f"serial.lambda_sign = {self.lambda_sign!r}: must be -1 or +1")
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@ Generic ``@njit`` scalar formulas (float64 or :class:`coverings.interval.Interva
 Mounting convention (the paper leaves it open; see :class:`kinematics.params.SerialParams`
 and the README): the base joint A' is at (x_s, y_s, base_height) in frame 0 and the arm
 moves in the vertical plane through A' with horizontal unit vector
-u = (cos(λ + plane_offset), sin(λ + plane_offset), 0); θ1 is measured from the horizontal.
+u = (cos a, sin a, 0) with a = :func:`arm_angle` (s_λ·λ + plane_offset, s_λ = ±1); θ1 is
+measured from the horizontal.
 """
 
 from __future__ import annotations
@@ -50,10 +51,18 @@ def place_point(f, x_s, y_s, base_height, cu, su):
 
 
 @njit(cache=True, error_model="numpy")
-def serial_points_frame0(t1, t2, t3, x_s, y_s, lam, s1, s2, s3, base_height, plane_offset):
+def arm_angle(lam, plane_offset, lambda_sign):
+    """Angle [rad] of the arm's horizontal direction u in frame 0: s_λ·λ + plane_offset."""
+    return lambda_sign * lam + plane_offset
+
+
+@njit(cache=True, error_model="numpy")
+def serial_points_frame0(
+    t1, t2, t3, x_s, y_s, lam, s1, s2, s3, base_height, plane_offset, lambda_sign=1.0
+):
     """The four joint points (A', B', C', G) of the placed arm in frame 0 (3-tuples)."""
     f = planar_points(t1, t2, t3, s1, s2, s3)
-    a = lam + plane_offset
+    a = arm_angle(lam, plane_offset, lambda_sign)
     return place_planar(f, x_s, y_s, base_height, math.cos(a), math.sin(a))
 
 
@@ -69,34 +78,49 @@ def place_planar(f, x_s, y_s, base_height, cu, su):
 
 
 @njit(cache=True, error_model="numpy")
-def _serial_kernel(q, s, base_height, plane_offset, out):
+def _serial_kernel(q, s, base_height, plane_offset, lambda_sign, out):
     for n in range(q.shape[0]):
         pts = serial_points_frame0(
             q[n, 4], q[n, 5], q[n, 6], q[n, 7], q[n, 8], q[n, 9],
-            s[0], s[1], s[2], base_height, plane_offset,
+            s[0], s[1], s[2], base_height, plane_offset, lambda_sign,
         )  # fmt: skip
         for k in range(4):
             for j in range(3):
                 out[n, k, j] = pts[k][j]
 
 
-def serial_points(q: np.ndarray, link_lengths, base_height: float, plane_offset: float = 0.0):
+def serial_points(
+    q: np.ndarray, link_lengths, base_height: float, plane_offset: float = 0.0,
+    lambda_sign: float = 1.0,
+):  # fmt: skip
     """Joint points (N, 4, 3) in frame 0 for configurations q (N, 10) (SI)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=np.float64)
     out = np.empty((q.shape[0], 4, 3))
     s = np.ascontiguousarray(link_lengths, dtype=np.float64)
-    _serial_kernel(q, s, float(base_height), float(plane_offset), out)
+    _serial_kernel(q, s, float(base_height), float(plane_offset), float(lambda_sign), out)
     return out
 
 
 def serial_frame_transform(
-    x_s: float, y_s: float, lam: float, base_height: float, plane_offset: float = 0.0
+    x_s: float,
+    y_s: float,
+    lam: float,
+    base_height: float,
+    plane_offset: float = 0.0,
+    lambda_sign: float = 1.0,
 ):
     """Pose of the arm's plane frame in frame 0: (R (3, 3), t (3,)), p0 = R @ (f1, 0, f2) + t.
 
     The plane frame has x along u (the arm's horizontal direction), z up, origin at A'.
     """
-    a = lam + plane_offset
+    a = arm_angle(lam, plane_offset, lambda_sign)
     c, s = math.cos(a), math.sin(a)
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return rot, np.array([x_s, y_s, base_height])
+
+
+def serial_frame_pose(serial, x_s: float, y_s: float, lam: float):
+    """:func:`serial_frame_transform` with the mounting of ``serial`` (SerialParams)."""
+    return serial_frame_transform(
+        x_s, y_s, lam, serial.base_height, serial.plane_offset, serial.lambda_sign
+    )

@@ -259,9 +259,7 @@ def m_1_0(phi, x0=0.0, y0=0.0):
     phi = np.atleast_1d(np.asarray(phi, dtype=np.float64))
     c, s = np.cos(phi), np.sin(phi)
     o, z = np.ones_like(c), np.zeros_like(c)
-    return _stack_mat(
-        [[c, z, -s, x0 * c], [z, o, z, y0 + z], [s, z, c, s * x0], [z, z, z, o]]
-    )
+    return _stack_mat([[c, z, -s, x0 * c], [z, o, z, y0 + z], [s, z, c, s * x0], [z, z, z, o]])
 
 
 def apply(m, pts):
@@ -366,13 +364,13 @@ def serial_planar(t1, t2, t3, s):
     return out
 
 
-def serial_frame0(q, s, base_height, plane_offset=0.0):
+def serial_frame0(q, s, base_height, plane_offset=0.0, lambda_sign=1.0):
     """(N, 4, 3) serial joint points in frame 0 for configurations q (N, 10): A' at
-    (x_s, y_s, base_height), planar x along u = (cos(λ + offset), sin(λ + offset), 0),
-    planar y along Z0."""
+    (x_s, y_s, base_height), planar x along u = (cos a, sin a, 0) with
+    a = lambda_sign·λ + plane_offset, planar y along Z0."""
     q = np.atleast_2d(q)
     f = serial_planar(q[:, 4], q[:, 5], q[:, 6], s)
-    a = q[:, 9] + plane_offset
+    a = lambda_sign * q[:, 9] + plane_offset
     u = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=-1)
     base = np.stack([q[:, 7], q[:, 8], np.full_like(a, base_height)], axis=-1)
     return base[:, None, :] + f[:, :, :1] * u[:, None, :] + f[:, :, 1:] * np.array([0, 0, 1.0])
@@ -399,7 +397,7 @@ def cell_points(scene, q):
         q[:, 0], q[:, 1], q[:, 2], tp.platform_radius, tp.base_radius, tp.tool_offset, "atan2"
     )
     m10 = m_1_0(q[:, 3], tp.base_offset_x, tp.base_offset_y)
-    s0 = serial_frame0(q, ss.link_lengths, ss.base_height, ss.plane_offset)
+    s0 = serial_frame0(q, ss.link_lengths, ss.base_height, ss.plane_offset, ss.lambda_sign)
     s1 = apply(np.linalg.inv(m10), s0)
     p1 = np.concatenate([t1, s1], axis=1)
     p0 = np.concatenate([apply(m10, t1), s0], axis=1)

@@ -178,6 +178,7 @@ def scene_to_dict(sc: Scene) -> dict:
             "link_diameter_mm": mm(ss.link_diameter),
             "base_height_mm": mm(ss.base_height),
             "plane_offset_deg": deg(ss.plane_offset),
+            "lambda_sign": ss.lambda_sign,
         },
         "placement": {
             "x_min_mm": mm(pr.x_range[0]),
@@ -297,6 +298,9 @@ INVALID = [
     ("serial", "link_diameter_mm", 0, "serial.link_diameter_mm = 0 mm"),
     ("serial", "base_height_mm", math.nan, "serial.base_height_mm = nan"),
     ("serial", "plane_offset_deg", "x", "serial.plane_offset_deg: expected a number"),
+    ("serial", "lambda_sign", 0, "serial.lambda_sign = 0"),
+    ("serial", "lambda_sign", -0.5, "serial.lambda_sign = -0.5"),
+    ("serial", "lambda_sign", "cw", "serial.lambda_sign: expected a number"),
     ("placement", "x_min_mm", 1000, "placement.x_[min|max]_mm: range [1000 mm, 1000 mm]"),
     ("placement", "y_max_mm", -2000, "placement.y_[min|max]_mm: range [-1000 mm, -2000 mm]"),
     ("placement", "lambda_min_deg", -400, "placement.lambda_[min|max]_deg: range [-400 deg"),

@@ -154,9 +154,7 @@ def test_one_dimensional_and_noncontiguous_input(model):
 
 def test_different_radii(scene):
     """Three radius classes (30, 40, 50 mm sums): the per-class square roots."""
-    sc = dataclasses.replace(
-        scene, serial=dataclasses.replace(scene.serial, link_diameter=50 * MM)
-    )
+    sc = dataclasses.replace(scene, serial=dataclasses.replace(scene.serial, link_diameter=50 * MM))
     m = CellModel.from_scene(sc)
     assert len(m.class_rsum) == 3
     assert_consistent(m, random_configurations(np.random.default_rng(SEED + 3), 20_000, sc))

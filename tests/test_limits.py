@@ -31,9 +31,7 @@ PAPER = TripodParams()
 
 
 def _poses(rng, n):
-    return np.column_stack(
-        [rng.uniform(0, 0.7, n), *rng.uniform(-95 * DEG, 95 * DEG, (2, n))]
-    )
+    return np.column_stack([rng.uniform(0, 0.7, n), *rng.uniform(-95 * DEG, 95 * DEG, (2, n))])
 
 
 def naive_flags(tp, q):

@@ -13,7 +13,7 @@ from numba import njit, prange
 from coverings.interval import Interval, lower, upper
 from coverings.paving import INNER, OUTSIDE, UNDECIDED, pave
 from coverings.tripod_constraints import TripodConstraints, classify_points
-from coverings.workspace import covering_box, cover_tripod
+from coverings.workspace import cover_tripod, covering_box
 from kinematics.config import load_scene
 from kinematics.params import DEG, MM
 

@@ -17,6 +17,8 @@ deliberately nasty ones, which are bounded separately:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -88,8 +90,11 @@ def degenerate(rng, n):
     # collinear: overlapping (c in [0, a]) and disjoint (c > a)
     out.append((p0, p0 + a * u, p0 + c * a * u, p0 + (c * a + b) * u))
     out.append((p0, p0 + a * u, p0 + (a + b + 1e-3) * u, p0 + (2 * a + b) * u))
-    # crossing: both segments through a common point X (distance 0 up to rounding)
+    # crossing: both segments through a common point X (distance 0 up to rounding), at
+    # angles above 0.01 rad (near-parallel crossings are the nasty family, tested apart)
     v = _unit(rng, k)
+    near = np.abs(np.sum(u * v, axis=1)) > math.cos(0.01)
+    v[near] = _perp(rng, u[near])
     out.append((p0 - a * u, p0 + b * u, p0 - b * v, p0 + a * v))
     return tuple(np.concatenate([o[i] for o in out]) for i in range(4))
 
@@ -109,9 +114,7 @@ def nearly_parallel(rng, n, angle, gap):
 
 def _errors_vs_mp(p0, p1, q0, q1, idx):
     d, _, _ = segment_distances(p0[idx], p1[idx], q0[idx], q1[idx])
-    ref = np.array(
-        [float(naive.segment_segment_mp(p0[i], p1[i], q0[i], q1[i])) for i in idx]
-    )
+    ref = np.array([float(naive.segment_segment_mp(p0[i], p1[i], q0[i], q1[i])) for i in idx])
     return np.abs(d - ref)
 
 

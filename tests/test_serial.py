@@ -1,8 +1,9 @@
 """Tests of ``kinematics.serial``: eqs (54)-(55) and the arm's placement in the cell.
 
 Against the printed sums (``tests/naive.py``), link lengths preserved, all points in the
-vertical plane through A' at angle λ + plane_offset, θ1 measured from the horizontal,
-and :func:`serial_frame_transform` consistent with :func:`serial_points`.
+vertical plane through A' at angle lambda_sign·λ + plane_offset, θ1 measured from the
+horizontal, and :func:`serial_frame_transform` / :func:`serial_frame_pose` consistent
+with :func:`serial_points`.
 """
 
 from __future__ import annotations
@@ -14,8 +15,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from kinematics.config import load_scene
 from kinematics.params import DEG, MM
-from kinematics.serial import planar_points, serial_frame_transform, serial_points
+from kinematics.serial import (
+    planar_points,
+    serial_frame_pose,
+    serial_frame_transform,
+    serial_points,
+)
 
 try:
     import naive
@@ -45,9 +52,9 @@ def test_against_printed_sums():
     rng = np.random.default_rng(SEED)
     for full in (False, True):
         q = random_q(rng, 100_000, full)
-        for offset in (0.0, 0.3):
-            got = serial_points(q, S, BASE_H, offset)
-            want = naive.serial_frame0(q, S, BASE_H, offset)
+        for offset, sign in ((0.0, 1.0), (0.3, 1.0), (0.3, -1.0)):
+            got = serial_points(q, S, BASE_H, offset, sign)
+            want = naive.serial_frame0(q, S, BASE_H, offset, sign)
             assert np.abs(got - want).max() <= 4e-16
 
 
@@ -71,19 +78,21 @@ def test_planar_points_literal():
     assert abs(up[3][0]) <= 1e-16 and abs(up[3][1] - sum(S)) <= 1e-15
 
 
-def test_link_lengths_and_plane():
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_link_lengths_and_plane(sign):
     rng = np.random.default_rng(SEED + 1)
-    q = random_q(rng, 200_000, full_circle=True)
+    q = random_q(rng, 100_000, full_circle=True)
     offset = -0.7
-    pts = serial_points(q, S, BASE_H, offset)
+    pts = serial_points(q, S, BASE_H, offset, sign)
     a = pts[:, 0]
     # A' at (x_s, y_s, base_height)
     assert np.abs(a - np.column_stack([q[:, 7], q[:, 8], 0 * q[:, 7] + BASE_H])).max() == 0.0
     for k in range(3):
         length = np.linalg.norm(pts[:, k + 1] - pts[:, k], axis=1)
         assert np.abs(length - S[k]).max() <= 4e-16
-    # every point in the vertical plane through A' with horizontal direction u(λ + offset)
-    ang = q[:, 9] + offset
+    # every point in the vertical plane through A' with horizontal direction
+    # u(sign·λ + offset)
+    ang = sign * q[:, 9] + offset
     normal = np.column_stack([-np.sin(ang), np.cos(ang), 0 * ang])
     for k in range(4):
         assert np.abs(np.sum((pts[:, k] - a) * normal, axis=1)).max() <= 4e-16
@@ -106,15 +115,33 @@ def test_link_lengths_and_plane():
 def test_frame_transform_matches_points():
     rng = np.random.default_rng(SEED + 2)
     q = random_q(rng, 500)
-    offset = 0.25
-    pts = serial_points(q, S, BASE_H, offset)
+    offset, sign = 0.25, -1.0
+    pts = serial_points(q, S, BASE_H, offset, sign)
     for i in range(len(q)):
-        rot, t = serial_frame_transform(q[i, 7], q[i, 8], q[i, 9], BASE_H, offset)
+        rot, t = serial_frame_transform(q[i, 7], q[i, 8], q[i, 9], BASE_H, offset, sign)
         f = planar_points(q[i, 4], q[i, 5], q[i, 6], *S)
         for k in range(4):
             p = rot @ np.array([f[k][0], 0.0, f[k][1]]) + t
             assert np.abs(p - pts[i, k]).max() <= 4e-16
         assert np.abs(rot @ rot.T - np.eye(3)).max() <= 1e-15
+
+
+def test_scene_mounting():
+    """serial_frame_pose uses the scene's mounting (base height, offset, λ sign)."""
+    ss = load_scene().serial
+    q = random_q(np.random.default_rng(SEED + 4), 200)
+    pts = serial_points(q, ss.link_lengths, ss.base_height, ss.plane_offset, ss.lambda_sign)
+    for i in range(len(q)):
+        rot, t = serial_frame_pose(ss, q[i, 7], q[i, 8], q[i, 9])
+        f = planar_points(q[i, 4], q[i, 5], q[i, 6], *ss.link_lengths)
+        p = np.array([rot @ np.array([fk[0], 0.0, fk[1]]) + t for fk in f])
+        assert np.abs(p - pts[i]).max() <= 4e-16
+    # λ -> -λ mirrors the arm's direction when lambda_sign flips
+    flipped = q.copy()
+    flipped[:, 9] *= -1
+    other = serial_points(flipped, ss.link_lengths, ss.base_height, ss.plane_offset,
+                          -ss.lambda_sign)  # fmt: skip
+    assert np.abs(other - pts).max() <= 4e-16
 
 
 def test_invariant_under_full_turns_of_lambda():
@@ -129,10 +156,13 @@ _ang = st.floats(-math.pi, math.pi)
 
 
 @settings(max_examples=200, deadline=None)
-@given(_ang, _ang, _ang, st.floats(-1, 1), st.floats(-1, 1), _ang, st.floats(-1, 1))
-def test_hypothesis_serial(t1, t2, t3, xs, ys, lam, off):
+@given(
+    _ang, _ang, _ang, st.floats(-1, 1), st.floats(-1, 1), _ang, st.floats(-1, 1),
+    st.sampled_from([-1.0, 1.0]),
+)  # fmt: skip
+def test_hypothesis_serial(t1, t2, t3, xs, ys, lam, off, sign):
     q = np.array([[0, 0, 0, 0, t1, t2, t3, xs, ys, lam]], dtype=float)
-    got = serial_points(q, S, BASE_H, off)
-    assert np.abs(got - naive.serial_frame0(q, S, BASE_H, off)).max() <= 1e-15
+    got = serial_points(q, S, BASE_H, off, sign)
+    assert np.abs(got - naive.serial_frame0(q, S, BASE_H, off, sign)).max() <= 1e-15
     reach = np.linalg.norm(got[0, 3] - got[0, 0])
     assert reach <= sum(S) + 1e-15

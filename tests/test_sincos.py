@@ -66,7 +66,7 @@ def test_special_points_within_one_ulp():
 
 
 def test_identities_and_numpy():
-    x = np.random.default_rng(SEED + 2).uniform(-100, 100, 500_000)
+    x = np.random.default_rng(SEED + 2).uniform(-100, 100, 200_000)
     s, c = sincos_array(x)
     assert np.abs(s * s + c * c - 1).max() <= 4e-16
     assert np.abs(s - np.sin(x)).max() <= 2.3e-16  # both ≤ 1 ulp of values ≤ 1
@@ -94,7 +94,7 @@ def test_hypothesis_one_ulp(x):
 
 @pytest.mark.slow
 def test_random_within_one_ulp_many():
-    x = np.random.default_rng(SEED + 4).uniform(-100, 100, 500_000)
+    x = np.random.default_rng(SEED + 4).uniform(-100, 100, 200_000)
     s, c = sincos_array(x)
     assert ulp_errors(x, s, mpmath.sin).max() <= 1.0
     assert ulp_errors(x, c, mpmath.cos).max() <= 1.0

@@ -84,7 +84,7 @@ def test_section8_poses_from_dropdown(view, scene, index):
     if named.expect == "links":
         assert "Collision" in status
         assert expected_bodies & serial and expected_bodies & tripod
-        assert red_parts(view) >= {"links/leg2_outer", "links/leg2_inner"}
+        assert red_parts(view) >= {"links/leg3_outer", "links/leg3_inner"}
     elif named.expect == "free":
         assert "No collision" in status and not red_parts(view)
     elif named.expect == "turntable":
@@ -102,9 +102,14 @@ def test_section8_poses_from_dropdown(view, scene, index):
 def test_obstacle_turns_red(scene, tmp_path):
     from kinematics.params import Box
 
+    from kinematics.interference import link_segments
+    from kinematics.model import LINK_NAMES, CellModel
+
     serial1 = scene.poses[1].config  # Fig. 12b, a box around the middle of serial1
-    c = (-0.152, 0.044, -0.171)
-    wall = Box("wall", tuple(v - 0.03 for v in c), tuple(v + 0.03 for v in c))
+    seg = link_segments(CellModel.from_scene(scene), serial1.as_array())[0]
+    a, b = seg[LINK_NAMES.index("serial1")]
+    c = 0.8 * a + 0.2 * b  # near the arm's base, away from the tripod
+    wall = Box("wall", tuple(v - 0.02 for v in c), tuple(v + 0.02 for v in c))
     sc = dataclasses.replace(scene, obstacles=(wall,))
     view = CellView(sc, port=0, pose=serial1, out_dir=tmp_path, load_layers=False)
     try:
@@ -125,8 +130,8 @@ def test_sliders_from_python_move_between_12b_and_12a(view, scene):
         view.gui.sliders[f].value = to_edge_units(f, getattr(target, f))
     for f in Q_FIELDS:
         assert getattr(view.config, f) == pytest.approx(getattr(target, f))
-    assert red_bodies(view) >= {"leg2", "serial1"}
-    assert "leg2–serial2" in view.gui.status.content
+    assert red_bodies(view) >= {"leg3", "serial1"}
+    assert "leg3–serial1" in view.gui.status.content
     view.gui.reset.value = True  # press Reset
     assert view.config == view.home
     assert view.gui.poses.value in (SCENE_POSE, scene.poses[0].name)

@@ -76,7 +76,7 @@ def test_browser_slider_turns_colliding_link_red(page, cell):
         box.press("Enter")
     wait_until(lambda: cell.last.collides and abs(np.degrees(cell.config.theta3) + 20) < 1e-6,
                10, "the slider callbacks")  # fmt: skip
-    assert {"leg2", "serial1"} <= set(cell.last.red)
+    assert {"leg3", "serial1"} <= set(cell.last.red)
     img = client.get_render(H, W, timeout=60)
     assert red_fraction(img) > 1e-3, "colliding links not red in the picture"
 

@@ -132,7 +132,9 @@ def test_serial_workspace_guarantees(scene):
 
 def test_phi_sweep_contains_every_tilt(scene, ws):
     phis = phi_values(scene)
-    assert phis[0] == scene.tripod.phi_range[0] and abs(phis[-1] - scene.tripod.phi_range[1]) < 1e-12
+    assert (
+        phis[0] == scene.tripod.phi_range[0] and abs(phis[-1] - scene.tripod.phi_range[1]) < 1e-12
+    )
     assert np.allclose(np.diff(phis)[:-1], scene.covering.phi_step)
     swept = sweep(scene, ws.inner)
     x = random_feasible(scene, 5000, seed=5)

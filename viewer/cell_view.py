@@ -51,7 +51,7 @@ from kinematics.interference import check_detail, link_segments, warm_up
 from kinematics.limits import LEG_LONG, LEG_SHORT, tripod_limits
 from kinematics.model import LINK_NAMES, N_LINKS, CellModel
 from kinematics.params import MM, Q_FIELDS, Configuration, Scene, to_edge_units
-from kinematics.serial import serial_frame_transform
+from kinematics.serial import serial_frame_pose
 from kinematics.tripod import frame1_transform, tripod_points
 
 from . import export, meshes, palette
@@ -254,7 +254,7 @@ class CellView:
                 min_clearance=float(rep.clearance[imin]),
                 min_pair=rep.names[imin],
                 closest=rep.closest[imin].copy(),
-                limits_ok=bool(lim.ok[0]) and np.isfinite(seg).all(),
+                limits_ok=bool(lim.ok[0] and np.isfinite(seg).all()),
                 limit_messages=notes,
                 legs=lim.legs[0].copy(),
                 tool_point=seg[LINK_NAMES.index("tool"), 1].copy(),
@@ -279,7 +279,7 @@ class CellView:
         return export.write_stl_mm(sc, path or self._out_path("stl"))
 
     def screenshot(
-        self, path: str | Path | None = None, *, client=None, height: int = 720, width: int = 1280
+        self, path: str | Path | None = None, *, client=None, height: int = 600, width: int = 900
     ) -> Path:
         """Render the 3-D canvas of a connected browser (``client`` or the first one) to PNG.
 
@@ -424,8 +424,7 @@ class CellView:
         c, tp, ss = self.config, self.scene.tripod, self.scene.serial
         for name, (rot, t) in (
             ("frame1", frame1_transform(c.phi, tp.base_offset_x, tp.base_offset_y)),
-            ("serial", serial_frame_transform(c.x_s, c.y_s, c.lam, ss.base_height,
-                                              ss.plane_offset)),
+            ("serial", serial_frame_pose(ss, c.x_s, c.y_s, c.lam)),
         ):  # fmt: skip
             wxyz = wxyz_from_matrix(rot)
             T = transform(wxyz, t)

@@ -158,4 +158,169 @@ def _covering(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-REGISTRARS = [_view, _covering]
+def _placement(sub: argparse._SubParsersAction) -> None:
+    from .cli import add_scene_argument
+
+    p = sub.add_parser(
+        "placement",
+        help="distance between the technological areas for placements (problem 2, eq. 56)",
+    )
+    add_scene_argument(p)
+    p.add_argument("--x-mm", type=float, help="x_s of one placement [mm]")
+    p.add_argument("--y-mm", type=float, help="y_s [mm]")
+    p.add_argument("--lambda-deg", type=float, help="λ [deg]")
+    p.add_argument(
+        "--pose",
+        action="append",
+        default=None,
+        help="a named pose of the scene (repeatable); default: the Fig. 13 poses",
+    )
+    p.add_argument("--map", action="store_true", help="classify a grid of placements")
+    p.add_argument("--x-range-mm", type=float, nargs=3, metavar=("MIN", "MAX", "STEP"))
+    p.add_argument("--y-range-mm", type=float, nargs=3, metavar=("MIN", "MAX", "STEP"))
+    p.add_argument("--lambdas-deg", type=float, nargs="+", help="λ values of the map [deg]")
+    p.add_argument(
+        "--swept",
+        action="store_true",
+        help="tripod area swept over every φ (default: at the scene pose's φ)",
+    )
+    p.add_argument(
+        "--certain",
+        action="store_true",
+        help="use certain (inner) voxels only (default: possible = inner ∪ boundary)",
+    )
+    p.add_argument(
+        "--diagonal",
+        choices=("paper", "cube"),
+        default="paper",
+        help="margin k·δ of eq. (56): paper √2 (default) or cube √3",
+    )
+    p.add_argument("--layers", default=None, help="directory of covering layers")
+    p.add_argument("--out", default="out", help="directory for the map files (default ./out)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")  # fmt: skip
+
+    def run(args):
+        import json
+        import math
+        from pathlib import Path
+
+        import numpy as np
+
+        from coverings.placement import (
+            PlacementChecker,
+            load_map,
+            obstacle_distances,
+            placement_areas,
+            render_map_png,
+            save_map,
+        )
+        from coverings.store import load_layers
+        from kinematics.params import DEG, MM, ConfigError
+
+        from .cli import _load
+
+        scene = _load(args)
+        layers, problems = load_layers(scene, args.layers)
+        need = ["serial_area", "tripod_area_swept" if args.swept else "tripod_area"]
+        bad = {n: problems[n] for n in need if n in problems}
+        if bad:
+            raise ConfigError("cannot use the layers: " + "; ".join(bad.values())
+                              + " — run `multirobot covering` first")  # fmt: skip
+        which = "certain" if args.certain else "possible"
+        tri, ser = placement_areas(scene, layers, swept=args.swept, which=which)
+        checker = PlacementChecker(scene, tri, ser, diagonal=args.diagonal)
+        out: dict = {"scene": scene.name, "tripod_area": "swept" if args.swept else
+                     f"at phi = {scene.pose.phi / DEG:g} deg", "voxels": which,
+                     "threshold_mm": checker.threshold / MM}  # fmt: skip
+        verdicts = []
+        if args.map:
+            pr = scene.placement_ranges
+            xr = args.x_range_mm or (pr.x_range[0] / MM, pr.x_range[1] / MM, 50.0)
+            yr = args.y_range_mm or (pr.y_range[0] / MM, pr.y_range[1] / MM, 50.0)
+            xs = np.arange(xr[0], xr[1] + 1e-9, xr[2]) * MM
+            ys = np.arange(yr[0], yr[1] + 1e-9, yr[2]) * MM
+            lams = np.array(args.lambdas_deg or list(range(0, 360, 45)), dtype=float) * DEG
+            bar = TqdmProgress("placement map", disable=args.quiet)
+            try:
+                dist = checker.map(xs, ys, lams, progress=bar)
+            finally:
+                bar.close()
+            outdir = Path(args.out)
+            outdir.mkdir(parents=True, exist_ok=True)
+            npz = outdir / f"placement_map_{scene.name}.npz"
+            save_map(npz, scene, xs, ys, lams, dist, checker.threshold,
+                     tripod_area=out["tripod_area"], voxels=which)  # fmt: skip
+            data = load_map(npz)
+            counts = {k: int((data["verdict"] == c).sum()) for c, k in enumerate(
+                ("intersect", "possible", "safe"))}  # fmt: skip
+            out["map"] = {"file": str(npz), "placements": int(dist.size), **counts}
+            try:
+                png = outdir / f"placement_map_{scene.name}.png"
+                render_map_png(png, data)
+                out["map"]["png"] = str(png)
+            except RuntimeError as exc:
+                out["map"]["png"] = f"not written: {exc}"
+        else:
+            if args.x_mm is not None or args.y_mm is not None or args.lambda_deg is not None:
+                if None in (args.x_mm, args.y_mm, args.lambda_deg):
+                    raise ConfigError("give all of --x-mm, --y-mm, --lambda-deg")
+                cases = [("given", args.x_mm * MM, args.y_mm * MM, args.lambda_deg * DEG, "")]
+            else:
+                names = args.pose or [p.name for p in scene.poses if p.expect in
+                                      ("safe", "possible", "intersect")]  # fmt: skip
+                cases = []
+                for nm in names:
+                    try:
+                        c = scene.pose_named(nm)
+                    except KeyError as exc:
+                        raise ConfigError(str(exc.args[0])) from None
+                    exp = next(p.expect for p in scene.poses if p.name == nm)
+                    cases.append((nm, c.x_s, c.y_s, c.lam, exp))
+            out["placements"] = []
+            for nm, x, y, lam, exp in cases:
+                r = checker.check(x, y, lam)
+                verdicts.append(r.verdict)
+                out["placements"].append({
+                    "name": nm, "x_mm": x / MM, "y_mm": y / MM, "lambda_deg": lam / DEG,
+                    "distance_mm": r.distance / MM, "verdict": r.verdict,
+                    "expected": exp or None, "ms": r.seconds * 1e3,
+                    "closest_voxels_mm": (r.closest / MM).round(3).tolist(),
+                })  # fmt: skip
+                if scene.obstacles:
+                    sv = checker.serial_voxels(x, y, lam)
+                    out["placements"][-1]["serial_obstacles"] = [
+                        {**o, "distance_mm": o["distance"] / MM}
+                        for o in obstacle_distances(sv, scene.obstacles)
+                    ]
+        if scene.obstacles:
+            out["tripod_obstacles"] = [
+                {"obstacle": o["obstacle"], "distance_mm": o["distance"] / MM}
+                for o in obstacle_distances(tri, scene.obstacles)
+            ]
+        if args.json:
+            print(json.dumps(out, indent=2, ensure_ascii=False, default=float))  # noqa: T201
+        else:
+            lines = [f"scene {scene.name}: tripod area {out['tripod_area']}, {which} voxels, "
+                     f"threshold D_link + k·δ = {out['threshold_mm']:.2f} mm"]  # fmt: skip
+            for c in out.get("placements", []):
+                exp = f"  (paper: {c['expected']})" if c["expected"] else ""
+                lines.append(
+                    f"  {c['name']:<40} x={c['x_mm']:g} y={c['y_mm']:g} λ={c['lambda_deg']:g}: "
+                    f"Δ = {c['distance_mm']:.1f} mm -> {c['verdict']}{exp} [{c['ms']:.1f} ms]"
+                )
+            if "map" in out:
+                m = out["map"]
+                lines.append(f"  map: {m['placements']} placements — safe {m['safe']}, possible "
+                             f"{m['possible']}, intersect {m['intersect']}")  # fmt: skip
+                lines.append(f"  wrote {m['file']} and {m['png']}")
+            for o in out.get("tripod_obstacles", []):
+                lines.append(f"  tripod area to {o['obstacle']}: {o['distance_mm']:.1f} mm")
+            print("\n".join(lines))  # noqa: T201
+        del math
+        return 0 if all(v == "safe" for v in verdicts) else 1
+
+    p.set_defaults(func=run)
+
+
+REGISTRARS = [_view, _covering, _placement]
