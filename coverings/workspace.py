@@ -47,6 +47,7 @@ from kinematics.tripod import (
     platform_centre,
     platform_joint,
     platform_rotation,
+    point_speed_bounds,
     tool_point,
 )
 
@@ -61,18 +62,11 @@ _NODE_BATCH = 1_000_000  # nodes per link-check batch (memory: 80 B per node)
 
 
 def node_steps(scene: Scene, oversample: float = 1.0) -> np.ndarray:
-    """Lattice steps (Δz [m], Δψ, Δθ [rad]) such that O' and every platform point move at
-    most δ/oversample between neighbouring nodes.
-
-    Bounds: |∂O'/∂z| = 1; a rotation of the platform by dψ turns its normal by dψ and, with
-    the induced dα, moves its points (at most r from O) by ≤ r(1 + |∂α/∂ψ|)dψ, while O
-    moves by ≤ r(1 + |∂α/∂ψ|)dψ (eqs 2-3); |∂α/∂ψ| ≤ 1.1 for |ψ|, |θ| ≤ 95°.
-    So |∂P/∂ψ| ≤ h + 2·2.1·r for any platform or tool point P.
-    """
-    t = scene.tripod
-    lip_angle = t.tool_offset + 4.2 * t.platform_radius
+    """Lattice steps (Δz [m], Δψ, Δθ [rad]) such that every point of every tripod link moves
+    at most δ/oversample along each axis step (bounds of
+    :func:`kinematics.tripod.point_speed_bounds`)."""
     d = scene.covering.delta / oversample
-    return np.array([d, d / lip_angle, d / lip_angle])
+    return d / point_speed_bounds(scene.tripod)
 
 
 def covering_box(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -24,18 +24,18 @@ LEG_DIRS = ((1.0, 0.0), (-0.5, 0.5 * SQRT3), (-0.5, -0.5 * SQRT3))
 
 @njit(cache=True, error_model="numpy")
 def alpha_sincos(sp, cp, st, ct):
-    """(sin α, cos α) of eq. (1) from sin/cos of ψ and θ: (u, v)/√(u² + v²) with
-    u = sinψ sinθ, v = cosψ + cosθ.
+    """(sin α, cos α) of eq. (1) from sin/cos of ψ and θ:
+    (sinψ sinθ, cosψ + cosθ) / (1 + cosψ cosθ).
 
-    Eq. (1) prints α = Tan⁻¹(u/v). M_2_1 needs only sin α and cos α, and this form is the
+    Eq. (1) prints α = Tan⁻¹(u/v), u = sinψ sinθ, v = cosψ + cosθ. M_2_1 needs only sin α
+    and cos α, and u² + v² = (1 + cosψ cosθ)² identically, so (u, v)/(1 + cosψ cosθ) is the
     atan2 branch of eq. (1): identical where v > 0 (|ψ|, |θ| < 90°), continuous where v
     changes sign (the printed quotient is 1/0 at ψ = θ = ±90° and jumps by 180° there),
-    and free of transcendental calls. Undefined only where u = v = 0 (ψ = 0, θ = ±180°).
+    free of square roots and transcendental calls, and tight in interval arithmetic.
+    Undefined only where cosψ cosθ = -1 (ψ = 0, θ = ±180° or the reverse).
     """
-    u = sp * st
-    v = cp + ct
-    rho = math.sqrt(u**2 + v**2)
-    return (u / rho, v / rho)
+    rho = 1.0 + cp * ct
+    return (sp * st / rho, (cp + ct) / rho)
 
 
 @njit(cache=True, error_model="numpy")
@@ -142,9 +142,8 @@ def to_frame1(p, cphi, sphi, x0, y0):
 
 @njit(cache=True, error_model="numpy")
 def alpha_derivatives(sp, cp, st, ct):
-    """(∂α/∂ψ, ∂α/∂θ) of eq. (1): sinθ(1 + cosψ cosθ)/ρ², sinψ(1 + cosψ cosθ)/ρ²,
-    ρ² = (cosψ + cosθ)² + (sinψ sinθ)²."""
-    k = (1.0 + cp * ct) / ((cp + ct) ** 2 + (sp * st) ** 2)
+    """(∂α/∂ψ, ∂α/∂θ) of eq. (1): (sinθ, sinψ) / (1 + cosψ cosθ)."""
+    k = 1.0 / (1.0 + cp * ct)
     return (st * k, sp * k)
 
 
@@ -348,3 +347,44 @@ def frame1_transform(phi: float, x0: float = 0.0, y0: float = 0.0):
     c, s = math.cos(phi), math.sin(phi)
     rot = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
     return rot, rot @ np.array([x0, 0.0, 0.0]) + np.array([0.0, y0, 0.0])
+
+
+def alpha_rate_bound(psi_range, theta_range) -> float:
+    """max |∂α/∂ψ|, |∂α/∂θ| over a box of platform angles [rad]: max|sin| / (1 + min cosψ cosθ).
+
+    Raises ValueError if the box reaches cosψ cosθ = -1, where α is undefined.
+    """
+
+    def extremes(lo, hi):
+        pts = [lo, hi] + [k * math.pi for k in range(-3, 4) if lo < k * math.pi < hi]
+        cs = [math.cos(p) for p in pts]
+        sm = (
+            1.0
+            if any(lo < (k + 0.5) * math.pi < hi for k in range(-4, 4))
+            else max(abs(math.sin(lo)), abs(math.sin(hi)))
+        )
+        return min(cs), max(cs), sm
+
+    cp_lo, cp_hi, sp_max = extremes(*psi_range)
+    ct_lo, ct_hi, st_max = extremes(*theta_range)
+    prod_min = min(cp_lo * ct_lo, cp_lo * ct_hi, cp_hi * ct_lo, cp_hi * ct_hi)
+    if 1.0 + prod_min <= 1e-9:
+        raise ValueError("platform angles reach cosψ·cosθ = -1, where α (eq. 1) is undefined")
+    return max(sp_max, st_max) / (1.0 + prod_min)
+
+
+def point_speed_bounds(tripod) -> np.ndarray:
+    """(L_z, L_ψ, L_θ): bounds on how far any point of any tripod link (legs, platform edges,
+    tool axis) moves in frame 1 per unit change of z [m/m] and ψ, θ [m/rad], over the
+    tripod's angle ranges.
+
+    The platform turns with angular rate ≤ 1 + a per unit ψ or θ, a = :func:`alpha_rate_bound`
+    (M = Ry(θ)Rx(ψ)Rz(α)); O = (r/2 (M11 - M22), -r M21, z) moves by ≤ 2r(1 + a); E_i = O + M e_i
+    by ≤ 3r(1 + a); O' = O + h·n by ≤ 2r(1 + a) + h (Rz leaves the normal n fixed). Leg and
+    edge points are convex combinations of these and of the fixed D_i. z moves every
+    platform point by exactly 1.
+    """
+    a = alpha_rate_bound(tripod.psi_range, tripod.theta_range)
+    r, h = tripod.platform_radius, tripod.tool_offset
+    lang = max(3.0 * r * (1.0 + a), 2.0 * r * (1.0 + a) + h)
+    return np.array([1.0, lang, lang])

@@ -100,10 +100,9 @@ def test_section8_poses_from_dropdown(view, scene, index):
 
 
 def test_obstacle_turns_red(scene, tmp_path):
-    from kinematics.params import Box
-
     from kinematics.interference import link_segments
     from kinematics.model import LINK_NAMES, CellModel
+    from kinematics.params import Box
 
     serial1 = scene.poses[1].config  # Fig. 12b, a box around the middle of serial1
     seg = link_segments(CellModel.from_scene(scene), serial1.as_array())[0]

@@ -1,0 +1,92 @@
+"""Benchmark of problem 2 (distance between technological areas, coverings.placement).
+
+Prints, measured in this run: the time to index the tripod's area once; the time per
+placement for the paper's three Fig. 13 placements against (a) exact brute force over all
+voxel pairs and (b) the paper's 14 s, as ratios; placements per second for a placement map.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numpy as np
+from numba import njit, prange
+
+from coverings.placement import PlacementChecker, placement_areas
+from coverings.store import load_layers
+from kinematics.config import load_scene
+from kinematics.params import DEG, MM
+
+PAPER_SECONDS = 14.0
+
+
+@njit(cache=True, parallel=True)
+def _brute(a, b):
+    out = np.empty(a.shape[0])
+    for i in prange(a.shape[0]):
+        best = np.inf
+        for j in range(b.shape[0]):
+            d = (a[i, 0] - b[j, 0]) ** 2 + (a[i, 1] - b[j, 1]) ** 2 + (a[i, 2] - b[j, 2]) ** 2
+            if d < best:
+                best = d
+        out[i] = best
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeat", type=int, default=30)
+    ap.add_argument("--map-step-mm", type=float, default=50.0)
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions, coarse map")
+    args = ap.parse_args()
+    if args.quick:
+        args.repeat, args.map_step_mm = 3, 200.0
+    scene = load_scene()
+    layers, problems = load_layers(scene, names=["tripod_area", "serial_area"])
+    if problems:
+        raise SystemExit(f"layers unusable: {problems}; run `multirobot covering`")
+    tri, ser = placement_areas(scene, layers)
+    t0 = time.perf_counter()
+    pc = PlacementChecker(scene, tri, ser)
+    t_index = time.perf_counter() - t0
+    cases = [p for p in scene.poses if p.expect in ("safe", "possible", "intersect")]
+    pc.check(cases[0].config.x_s, cases[0].config.y_s, cases[0].config.lam)  # compile
+    _brute(np.zeros((2, 3)), np.zeros((2, 3)))
+    print(f"tripod area: {tri.count} voxels (δ = {tri.delta / MM:g} mm), serial area: "
+          f"{ser.count} voxels; index built in {t_index:.2f} s (once)")
+    print(f"{'placement':<42} {'Δ [mm]':>8} {'verdict':>10} {'ours [ms]':>10} "
+          f"{'brute [ms]':>11} {'brute/ours':>11} {'paper/ours':>11}")
+    a_pts = tri.to_points()
+    for p in cases:
+        c = p.config
+        times = []
+        for _ in range(args.repeat):
+            t = time.perf_counter()
+            r = pc.check(c.x_s, c.y_s, c.lam)
+            times.append(time.perf_counter() - t)
+        ours = statistics.median(times)
+        b_pts = pc.serial_voxels(c.x_s, c.y_s, c.lam).to_points()
+        t = time.perf_counter()
+        d2 = _brute(b_pts, a_pts)
+        brute = time.perf_counter() - t
+        assert abs(math.sqrt(d2.min()) - r.distance) < 1e-9, "brute force disagrees"
+        print(f"{p.name:<42} {r.distance / MM:8.1f} {r.verdict:>10} {ours * 1e3:10.2f} "
+              f"{brute * 1e3:11.0f} {brute / ours:11.0f} {PAPER_SECONDS / ours:11.0f}")
+    pr = scene.placement_ranges
+    xs = np.arange(pr.x_range[0], pr.x_range[1] + 1e-9, args.map_step_mm * MM)
+    ys = np.arange(pr.y_range[0], pr.y_range[1] + 1e-9, args.map_step_mm * MM)
+    lams = np.arange(0, 360, 45) * DEG
+    pc.map(xs[:2], ys[:2], lams[:1])  # compile
+    t = time.perf_counter()
+    pc.map(xs, ys, lams)
+    dt = time.perf_counter() - t
+    n = len(xs) * len(ys) * len(lams)
+    print(f"placement map: {n} placements in {dt:.2f} s = {n / dt:.0f} placements/s "
+          f"({dt / n * 1e3:.2f} ms each)")
+
+
+if __name__ == "__main__":
+    main()
