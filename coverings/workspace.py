@@ -310,9 +310,14 @@ def tripod_workspace(
     area: bool = True,
     oversample: float = 1.0,
     paving: Paving | None = None,
+    link_model: CellModel | None = None,
     progress=None,
 ) -> TripodWorkspace:
-    """Compute the workspace (and technological area) of the scene's tripod in frame 1."""
+    """Compute the workspace (and technological area) of the scene's tripod in frame 1.
+
+    ``link_model`` sets the pairs checked at the nodes (default: every tripod-internal pair,
+    turntable included: ``CellModel.from_scene(scene, pairs="tripod")``).
+    """
     tp = scene.tripod
     delta = scene.covering.delta
     constraints = constraints or TripodConstraints(tp, det_sign=tp.det_sign)
@@ -353,7 +358,7 @@ def tripod_workspace(
     pair_counts: dict[str, int] = {}
     if check_links and nodes.shape[0]:
         report(0.45, f"link intersections at {nodes.shape[0]} nodes")
-        model = CellModel.from_scene(scene, pairs="tripod")
+        model = link_model or CellModel.from_scene(scene, pairs="tripod")
         q = np.zeros((min(_NODE_BATCH, nodes.shape[0]), 10))
         for s in range(0, nodes.shape[0], _NODE_BATCH):
             e = min(s + _NODE_BATCH, nodes.shape[0])

@@ -136,6 +136,7 @@ class CellModel:
     @classmethod
     def from_scene(cls, scene: Scene, *, pairs: str = "all") -> CellModel:
         """Build the model; ``pairs`` = 'all' | 'tripod' (tripod-internal only, for coverings)
+        | 'tripod-links' (tripod-internal without the turntable, the paper's Section 6 set)
         | 'serial' (serial-internal) | 'between' (serial vs tripod incl. turntable)."""
         tp, ss, tt = scene.tripod, scene.serial, scene.turntable
         names = list(LINK_NAMES) + ["turntable"] + [f"obstacle:{b.name}" for b in scene.obstacles]
@@ -155,11 +156,14 @@ class CellModel:
                 keep = {
                     "all": True,
                     "tripod": a_tri and b_tri,
+                    "tripod-links": a_tri and b_tri and nb != "turntable",
                     "serial": a_ser and b_ser,
                     "between": (a_ser and b_tri) or (a_tri and b_ser),
                 }.get(pairs)
                 if keep is None:
-                    raise ValueError(f"pairs must be all|tripod|serial|between, got {pairs!r}")
+                    raise ValueError(
+                        f"pairs must be all|tripod|tripod-links|serial|between, got {pairs!r}"
+                    )
                 if not keep or (is_obst and pairs != "all"):
                     continue
                 plist.append((a, b))

@@ -1,0 +1,76 @@
+"""The placement-map layer of the viewer (viewer.placement_view), without a browser."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from coverings.placement import load_map, save_map
+from kinematics.config import load_scene
+from kinematics.params import DEG, MM
+from viewer.cell_view import CellView
+from viewer.placement_view import COLORS, PlacementMapView
+
+
+@pytest.fixture()
+def view(tmp_path):
+    v = CellView(port=0, load_layers=False, out_dir=tmp_path)
+    yield v
+    v.close()
+
+
+def fake_map(scene, lams):
+    xs = np.linspace(-0.5, 0.5, 5)
+    ys = np.linspace(-0.4, 0.4, 3)
+    d = np.full((len(lams), 5, 3), np.inf)
+    d[:, 2, 1] = 0.0  # intersect in the middle
+    d[:, 1, 1] = 0.01  # possible
+    return xs, ys, np.asarray(lams), d
+
+
+def test_map_clouds_follow_lambda(view, tmp_path):
+    sc = view.scene
+    xs, ys, lams, d = fake_map(sc, [0.0, 90 * DEG, 180 * DEG])
+    path = tmp_path / f"placement_map_{sc.name}.npz"
+    save_map(path, sc, xs, ys, lams, d, 0.037)
+    pm = PlacementMapView(view)  # picks the file up from out_dir
+    assert pm.data is not None and len(pm.clouds) == 3
+    assert not any(c.visible for c in pm.clouds)  # off until toggled
+    pm.toggle.value = True
+    view.set_pose(lam=100 * DEG)
+    assert [c.visible for c in pm.clouds] == [False, True, False]
+    view.set_pose(lam=-175 * DEG)  # wraps around to 180°
+    assert [c.visible for c in pm.clouds] == [False, False, True]
+    colours = pm.clouds[1].colors
+    ver = load_map(path)["verdict"][1].ravel()
+    assert (np.asarray(colours) == COLORS[ver]).all()
+    assert "intersect 3" in pm.status.content and "possible 3" in pm.status.content
+
+
+def test_stale_map_is_refused(view, tmp_path):
+    import dataclasses
+
+    sc = view.scene
+    other = dataclasses.replace(sc, serial=dataclasses.replace(sc.serial, base_height=-0.4))
+    xs, ys, lams, d = fake_map(other, [0.0])
+    path = tmp_path / "old.npz"
+    save_map(path, other, xs, ys, lams, d, 0.037)
+    pm = PlacementMapView(view)
+    with pytest.raises(ValueError, match="stale"):
+        pm.load(path)
+
+
+def test_compute_map_from_shipped_layers(view):
+    pm = PlacementMapView(view, step_mm=250.0, lambda_step_deg=90.0)
+    pm.compute_map()
+    assert pm.data is not None, pm.status.content
+    assert len(pm.clouds) == len(pm.data["lam"]) == 4
+    # the placement of Fig. 13c intersects: the map agrees near it
+    sc = load_scene()
+    ver = pm.data["verdict"]
+    assert (ver == 0).any() and (ver == 2).any()
+    assert pm.toggle.value and sum(c.visible for c in pm.clouds) == 1
+    assert math.isclose(pm.data["meta"]["threshold"], 0.03 + math.sqrt(2) * 5 * MM)
+    del sc

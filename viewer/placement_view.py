@@ -1,0 +1,175 @@
+"""The placement map in the viewer (problem 2): for every λ of a map, one point cloud of
+coloured squares on the floor at the serial platform positions (x_s, y_s) — safe green,
+collision possible amber, areas intersecting red. The cloud of the λ nearest the current λ
+slider is the one shown, so moving λ only toggles visibility (no geometry is resent).
+
+The map comes from a file written by ``multirobot placement --map`` or is computed on
+request (button, progress bar) from the shipped covering layers.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from kinematics.params import DEG, MM
+
+if TYPE_CHECKING:
+    from .cell_view import CellView, ViewSummary
+
+log = logging.getLogger(__name__)
+
+COLORS = np.array([[214, 39, 40], [255, 191, 0], [44, 160, 44]], dtype=np.uint8)
+
+
+def default_map_path(view: CellView) -> Path:
+    return view.out_dir / f"placement_map_{view.scene.name}.npz"
+
+
+class PlacementMapView:
+    """A placement-map layer with its GUI folder ("Placement map").
+
+    Attributes:
+        data: the loaded map (see :func:`coverings.placement.load_map`) or None.
+        clouds: one point-cloud handle per λ of the map.
+        toggle (checkbox), compute (button), progress, status (markdown).
+    """
+
+    def __init__(self, view: CellView, *, step_mm: float = 50.0, lambda_step_deg: float = 30.0):
+        self.view = view
+        self.step = step_mm * MM
+        self.lam_step = lambda_step_deg * DEG
+        self.data: dict | None = None
+        self.clouds: list = []
+        self.shown = -1
+        self._worker: threading.Thread | None = None
+        gui = view.server.gui
+        with gui.add_folder("Placement map", expand_by_default=False):
+            self.toggle = gui.add_checkbox("Show placement map", initial_value=False)
+            self.compute = gui.add_button("Compute placement map")
+            self.progress = gui.add_progress_bar(0.0, visible=False)
+            self.status = gui.add_markdown("No map loaded.")
+        self.toggle.on_update(lambda _: self._select())
+        self.compute.on_click(lambda _: self.compute_map(background=True))
+        view.add_update_listener(self._on_update)
+        path = default_map_path(view)
+        if path.exists():
+            try:
+                self.load(path)
+            except ValueError as exc:
+                self.status.content = f"Map file not usable: {exc}"
+
+    # ------------------------------------------------------------------ API
+
+    def load(self, path: str | Path) -> None:
+        """Show a map file written by ``multirobot placement --map``."""
+        from coverings.placement import load_map
+
+        data = load_map(path)
+        if data["meta"].get("params_hash") != self.view.scene.geometry_hash(
+            "tripod", "serial", "covering"
+        ):
+            raise ValueError(f"{path}: computed for other scene parameters (stale)")
+        self.attach(data)
+
+    def attach(self, data: dict) -> None:
+        """Draw a map (dict as returned by :func:`coverings.placement.load_map`)."""
+        for c in self.clouds:
+            c.remove()
+        self.clouds = []
+        xs, ys, lams, ver = data["x"], data["y"], data["lam"], data["verdict"]
+        gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        z = self.view.floor_z + 0.002
+        pts = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], -1).astype(np.float32)
+        size = float(min(np.diff(xs).min() if len(xs) > 1 else 0.05,
+                         np.diff(ys).min() if len(ys) > 1 else 0.05)) * 0.9  # fmt: skip
+        for a in range(len(lams)):
+            self.clouds.append(
+                self.view.server.scene.add_point_cloud(
+                    f"/placement_map/lambda_{a}", points=pts,
+                    colors=COLORS[ver[a].ravel()], point_size=size, point_shape="square",
+                    precision="float32", visible=False,
+                )  # fmt: skip
+            )
+        self.data = data
+        self.shown = -1
+        counts = [int((ver == k).sum()) for k in range(3)]
+        self.status.content = (
+            f"{ver.size} placements at λ = "
+            + ", ".join(f"{math.degrees(v):.0f}°" for v in lams)
+            + f": **safe {counts[2]}**, possible {counts[1]}, intersect {counts[0]} "
+            f"(threshold {data['meta']['threshold'] / MM:.1f} mm). Colour shown for the λ "
+            "nearest the λ slider."
+        )
+        self._select()
+
+    def compute_map(self, *, background: bool = False) -> None:
+        """Compute the map from the shipped layers (grid from the scene's placement ranges)."""
+
+        def work():
+            from coverings.placement import (
+                PlacementChecker,
+                classify_map,
+                placement_areas,
+            )
+            from coverings.store import load_layers
+
+            try:
+                self.progress.visible = True
+                sc = self.view.scene
+                layers, problems = load_layers(sc, names=["tripod_area", "serial_area"])
+                if problems:
+                    self.status.content = "Cannot compute: " + "; ".join(problems.values())
+                    return
+                tri, ser = placement_areas(sc, layers)
+                pc = PlacementChecker(sc, tri, ser)
+                pr = sc.placement_ranges
+                xs = np.arange(pr.x_range[0], pr.x_range[1] + 1e-9, self.step)
+                ys = np.arange(pr.y_range[0], pr.y_range[1] + 1e-9, self.step)
+                lams = np.arange(pr.lam_range[0], pr.lam_range[1] - 1e-9, self.lam_step)
+
+                def prog(f, msg):
+                    self.progress.value = 100.0 * f
+                    self.status.content = f"Computing placement map: {msg}"
+
+                d = pc.map(xs, ys, lams, progress=prog)
+                self.attach({
+                    "x": xs, "y": ys, "lam": lams, "distance": d,
+                    "verdict": classify_map(d, pc.threshold),
+                    "meta": {"threshold": pc.threshold, "scene": sc.name},
+                })  # fmt: skip
+                self.toggle.value = True
+            except Exception as exc:  # noqa: BLE001 - shown in the panel, never a crash
+                log.exception("placement map failed")
+                self.status.content = f"Placement map failed: {exc}"
+            finally:
+                self.progress.visible = False
+
+        if background:
+            self._worker = threading.Thread(target=work, daemon=True)
+            self._worker.start()
+        else:
+            work()
+
+    # ------------------------------------------------------------------ per update
+
+    def _on_update(self, summary: ViewSummary) -> None:
+        self._select()
+
+    def _select(self) -> None:
+        if self.data is None or not self.clouds:
+            return
+        lams = self.data["lam"]
+        lam = self.view.config.lam
+        diff = np.abs((lams - lam + math.pi) % (2 * math.pi) - math.pi)
+        want = int(np.argmin(diff)) if self.toggle.value else -1
+        if want == self.shown:
+            return
+        for a, c in enumerate(self.clouds):
+            c.visible = a == want
+        self.shown = want
