@@ -259,7 +259,10 @@ def _worker_chunk(task: tuple[int, int]) -> dict:
     diff = np.abs(coal_d - ours_pair)
     cmp_caps = needed & caps[None, :]
     cmp_box = needed & ~caps[None, :] & ~inside
+    worst = np.where(cmp_caps, diff, -1.0)
+    row, pair = np.unravel_index(np.argmax(worst), worst.shape)
     return {
+        "worst_caps": (float(worst[row, pair]), index, n, int(row), int(pair)),
         "pid": os.getpid(),
         "n": n,
         "t_coal": t_coal,
@@ -297,6 +300,7 @@ def agreement_run(seed: int, n: int, workers: int) -> tuple[dict, float]:
     wall = time.perf_counter() - t_ready
     total: dict = {}
     per_worker: dict = {}
+    total["worst_caps"] = max(part.pop("worst_caps") for part in parts)
     for part in parts:
         pid = part.pop("pid")
         per_worker[pid] = per_worker.get(pid, 0.0) + part["t_coal"]
@@ -311,13 +315,48 @@ def agreement_run(seed: int, n: int, workers: int) -> tuple[dict, float]:
     return total, wall
 
 
-def time_coal_all_pairs(model, q: np.ndarray) -> float:
-    """Positions/s of coal on every pair (no prefilter), one process."""
+def time_coal(model, q: np.ndarray, prefilter: bool) -> float:
+    """Positions/s of coal on every pair or on the pairs the prefilter keeps, one process
+    (the geometry and the prefilter are part of the time)."""
     cell = CoalCell(model)
     t0 = time.perf_counter()
     geom = cell.geometry(q)
-    cell.distances(geom, np.ones((len(q), model.n_pairs), dtype=bool))
+    needed = cell.needed(geom) if prefilter else np.ones((len(q), model.n_pairs), dtype=bool)
+    cell.distances(geom, needed)
     return len(q) / (time.perf_counter() - t0)
+
+
+def segment_distance_mp(p0, p1, q0, q1, dps: int = 60) -> float:
+    """Reference segment distance in mpmath (interior stationary point or the four edge
+    minima of |P(s) - Q(t)|²), for the worst disagreement."""
+    import mpmath
+
+    with mpmath.workdps(dps):
+        P0, P1, Q0, Q1 = ([mpmath.mpf(float(x)) for x in v] for v in (p0, p1, q0, q1))
+
+        def sub(u, v):
+            return [u[k] - v[k] for k in range(3)]
+
+        def dot(u, v):
+            return sum(u[k] * v[k] for k in range(3))
+
+        def point_seg(p, a, b):
+            d = sub(b, a)
+            t = min(max(dot(sub(p, a), d) / dot(d, d), 0), 1) if dot(d, d) > 0 else 0
+            w = [p[k] - a[k] - t * d[k] for k in range(3)]
+            return mpmath.sqrt(dot(w, w))
+
+        d1, d2, r = sub(P1, P0), sub(Q1, Q0), sub(P0, Q0)
+        a, e, b, c, f = dot(d1, d1), dot(d2, d2), dot(d1, d2), dot(d1, r), dot(d2, r)
+        cands = [point_seg(P0, Q0, Q1), point_seg(P1, Q0, Q1), point_seg(Q0, P0, P1),
+                 point_seg(Q1, P0, P1)]  # fmt: skip
+        den = a * e - b * b
+        if den > 0:
+            s, t = (b * f - c * e) / den, (a * f - b * c) / den
+            if 0 <= s <= 1 and 0 <= t <= 1:
+                w = [r[k] + s * d1[k] - t * d2[k] for k in range(3)]
+                cands.append(mpmath.sqrt(dot(w, w)))
+        return float(min(cands))
 
 
 # ----------------------------------------------------------------------------------------
@@ -369,9 +408,9 @@ def main(argv=None) -> None:
 
     ours1 = time_check_batch(model, q, 1, args.repeat)
     oursn = time_check_batch(model, q, None, args.repeat)
-    coal_all = time_coal_all_pairs(model, q[: args.coal_all_n])
+    coal_all = time_coal(model, q[: args.coal_all_n], prefilter=False)
+    coal_pre = time_coal(model, q[: args.coal_all_n], prefilter=True)
     stats, wall = agreement_run(args.seed, args.coal_n, args.workers)
-    coal_cpu = stats["n"] / stats["t_coal"]
     coal_wall = stats["n"] / stats["t_coal_wall"]
 
     w = 46
@@ -380,8 +419,12 @@ def main(argv=None) -> None:
         (f"check_batch, threads=1 (N = {args.n:,})", ours1, None),
         (f"check_batch, {threads} threads (N = {args.n:,})", oursn, None),
         (f"coal, all pairs, 1 process (N = {args.coal_all_n:,})", coal_all, ours1),
-        (f"coal, sphere prefilter, per process (N = {args.coal_n:,})", coal_cpu, ours1),
-        (f"coal, sphere prefilter, {stats['workers_used']} processes", coal_wall, oursn),
+        (f"coal, sphere prefilter, 1 process (N = {args.coal_all_n:,})", coal_pre, ours1),
+        (
+            f"coal, prefilter, {stats['workers_used']} processes (N = {args.coal_n:,})",
+            coal_wall,
+            oursn,
+        ),
     ]
     for name, rate, ref in rows:
         ratio = f"{ref / rate:9.1f}x" if ref else ""
@@ -406,6 +449,24 @@ def main(argv=None) -> None:
           f"over {stats['n_cmp_box']:,} pairs")  # fmt: skip
     print(f"  (not compared: {stats['n_box_inside']:,} capsule-box pairs whose axis enters the "
           "box, where coal reports the penetration depth and we -radius)")  # fmt: skip
+    diff, index, size, row, pair = stats["worst_caps"]
+    if diff > 0:
+        from kinematics.interference import check_detail, link_segments
+
+        qw = chunk_configurations(args.seed, index, size, scene.serial)[row : row + 1]
+        seg = link_segments(model, qw)[0]
+        a, b = model.pairs[pair]
+        ref = segment_distance_mp(seg[a, 0], seg[a, 1], seg[b, 0], seg[b, 1])
+        ref -= model.radii[a] + model.radii[b]
+        ours_c = check_detail(model, qw)[0].clearance[pair]
+        cell = CoalCell(model)
+        coal_c = cell.distances(cell.geometry(qw), np.ones((1, model.n_pairs), dtype=bool))[0, pair]
+        u, v = seg[a, 1] - seg[a, 0], seg[b, 1] - seg[b, 0]
+        cosang = abs(u @ v) / (np.linalg.norm(u) * np.linalg.norm(v))
+        ang = math.acos(min(1.0, cosang))
+        print(f"  worst capsule-capsule difference: {model.pair_name(pair)}, axes {ang:.2g} rad "
+              f"apart; against 60-digit mpmath: ours {(ours_c - ref) * 1e3:+.2g} mm, coal "
+              f"{(coal_c - ref) * 1e3:+.2g} mm")  # fmt: skip
     print(f"  worker start-up {stats['startup']:.1f} s; agreement run {wall:.1f} s wall (coal "
           f"{stats['t_coal_wall']:.1f} s of it in the busiest worker, the rest our "
           "checks)")  # fmt: skip

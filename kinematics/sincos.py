@@ -7,8 +7,8 @@ head and a tail, its ``__kernel_sin``/``__kernel_cos`` minimax polynomials on
 numba loops. Accuracy: ≤ 1 ulp against 50-digit references for |x| ≤ 100, also next
 to the zeros k·π/2 (tests/test_sincos.py); the reduction (π/2 to 118 bits, 151 when
 the remainder cancels by more than 49 bits) is valid for |x| < 2²⁰·π/2, far beyond
-any joint angle. Interval code never uses it (it
-needs libm plus outward widening, see :mod:`coverings.interval`).
+any joint angle. Interval code never uses it (it needs libm plus outward widening, see
+:mod:`coverings.interval`).
 """
 
 from __future__ import annotations

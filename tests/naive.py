@@ -171,7 +171,7 @@ def segment_box_pieces(p0, p1, lo, hi):
     minimisers and all cut points is returned: (d, t)."""
     n = p0.shape[0]
     d = p1 - p0
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         cuts = np.concatenate([(lo - p0) / d, (hi - p0) / d], axis=1)
     cuts = np.where(np.isfinite(cuts), np.clip(cuts, 0.0, 1.0), 0.0)
     ts = np.sort(np.concatenate([np.zeros((n, 1)), np.ones((n, 1)), cuts], axis=1), axis=1)

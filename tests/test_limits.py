@@ -75,7 +75,7 @@ def test_flags_against_naive(tp):
     assert np.abs(rep.legs - legs).max() <= 1e-15
     assert np.abs(rep.beta - beta).max() <= 1e-7  # arccos near 0 and π is ill-conditioned
     _, det_k, _ = legs_and_jacobian(q, tp.platform_radius, tp.base_radius)
-    assert np.array_equal(rep.det, det_k)
+    assert np.abs(rep.det - det_k).max() <= 1e-16  # same formula, another compiled kernel
     # every flag occurs in the sample
     seen = np.bitwise_or.reduce(rep.flags)
     for bit in range(len(FLAG_NAMES)):

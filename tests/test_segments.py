@@ -7,7 +7,8 @@ minimisation. The default run checks well over 10⁶ segment pairs (vectorised) 
 7·10⁵ segment–box cases.
 
 Accuracy (metres inside; 1e-12 m = 1e-9 mm): ≤ 1e-12 m on every family except the
-deliberately nasty ones, which are bounded separately:
+deliberately nasty ones, which are bounded separately; nearly parallel segments whose
+lines pass ≥ 1 mm apart (the collision-relevant case) stay ≤ 1e-12 m at every angle.
 * nearly parallel segments that (almost) cross, distance < 1 µm: the closest points are
   ill-conditioned; error ≤ |d|·γ (worst at the parallel threshold γ ≈ 1e-7 rad:
   ~1e-7 m = 1e-4 mm measured), falling to ~1e-13 m for γ ≥ 1e-3 rad;
@@ -303,20 +304,30 @@ def test_hypothesis_segment_segment(p0, p1, q0, q1):
     d, s, t = segment_distances(p0, p1, q0, q1)
     ref = float(naive.segment_segment_mp(p0[0], p1[0], q0[0], q1[0]))
     scale = max(1.0, *(np.abs(v).max() for v in (p0, p1, q0, q1)))
-    # hypothesis likes near-degenerate inputs; allow the near-crossing bound there
-    gamma = np.sqrt(max(0.0, 1 - _cos2(p1 - p0, q1 - q0)))
-    tol = 4e-15 * scale + (2 * np.linalg.norm(p1 - p0) * gamma if ref < 1e-6 else 0.0)
+    # hypothesis likes near-degenerate inputs: allow the documented bounds for nearly
+    # parallel segments (parallel branch below sin²γ = 1e-14: ≤ |d|·γ, and second order
+    # in γ away from a crossing; above it the crossing point cancels like eps/γ)
+    gamma = _angle(p1[0] - p0[0], q1[0] - q0[0])
+    sin2 = math.sin(gamma) ** 2
+    length = max(np.linalg.norm(p1 - p0), np.linalg.norm(q1 - q0))
+    if sin2 <= 2e-14:
+        extra = min(2 * length * gamma, length**2 * sin2 / max(ref, 1e-300))
+    else:
+        extra = 4e-16 * scale * length / gamma
+    tol = 4e-15 * scale + extra
     assert abs(d[0] - ref) <= tol
     assert 0 <= s[0] <= 1 and 0 <= t[0] <= 1
-    d2, s2, t2 = segment_distances(q0, q1, p0, p1)
-    assert abs(d2[0] - d[0]) <= tol
+    d2, _, _ = segment_distances(q0, q1, p0, p1)
+    assert abs(d2[0] - ref) <= tol
 
 
-def _cos2(u, v):
-    uu, vv = float(np.dot(u[0], u[0])), float(np.dot(v[0], v[0]))
-    if uu == 0 or vv == 0:
-        return 1.0
-    return float(np.dot(u[0], v[0])) ** 2 / (uu * vv)
+def _angle(u, v):
+    """Angle [rad] between the lines of u and v, in [0, π/2] (0 if either is zero)."""
+    nu, nv = np.linalg.norm(u), np.linalg.norm(v)
+    if nu == 0 or nv == 0:
+        return 0.0
+    a, b = u / nu, v / nv
+    return math.atan2(np.linalg.norm(np.cross(a, b)), abs(float(np.dot(a, b))))
 
 
 # ----------------------------------------------------------------------------------------

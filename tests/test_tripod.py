@@ -281,6 +281,12 @@ def test_joint_angle_cosines_against_naive(poses):
     ref = naive.joint_angle_cosines(q[:, 0], q[:, 1], q[:, 2], r, R)
     assert np.abs(cosb - ref).max() <= 1e-14
     assert np.all(np.abs(cosb) <= 1 + 1e-14)
+    # the angles: naive arccos of the printed formulas (denominators √3·r·l_i and r·l_i)
+    beta = np.arccos(np.clip(cosb, -1, 1))
+    ref_beta = naive.joint_angles(q[:, 0], q[:, 1], q[:, 2], r, R)
+    well = np.abs(ref) < 0.999  # away from 0° and 180°, where arccos amplifies rounding
+    assert np.abs(beta - ref_beta)[well].max() <= 1e-13
+    assert np.abs(beta - ref_beta).max() <= 1e-7
 
 
 def test_joint_angles_at_home_pose():
