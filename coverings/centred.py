@@ -1,22 +1,34 @@
-"""Mean-value (centred) enclosures of the tripod's det J and leg lengths over a box.
+"""Mean-value (centred) enclosures of the tripod's det J, leg lengths and joint-angle
+cosines over a box (z, ψ, θ).
 
-For f smooth on the box B and c ∈ B, f(B) ⊆ f(c) + Σ_k ∂_k f(B)·(B_k - c_k) (mean-value
-theorem). ∂_k f(B) comes from one evaluation of the generic kinematics formula with
-:class:`~coverings.dual.Dual` of Interval arguments (unit seeds), f(c) from an Interval
-evaluation at the degenerate box {c}. The Dual's value part *is* the natural interval
-extension, so the result is returned intersected with it at no extra cost. The
-overestimation of the centred form is O(w²) in the box width w (natural extension: O(w)),
-so its width / true-range ratio tends to 1 as boxes shrink.
+For f differentiable on the box B and c ∈ B: f(B) ⊆ f(c) + Σ_k ∂_k f(B)·(B_k - c_k). The
+gradient enclosure ∂_k f(B) comes from one evaluation of the unchanged kinematics formula
+with :class:`~coverings.dual.Dual` of Interval arguments (unit seeds), f(c) from an
+Interval evaluation at the degenerate box {c}. The Dual's value part is the natural
+interval extension, so results are intersected with it for free. The centred form
+overestimates by O(w²) in the box width w (the natural extension by O(w)), so its
+width / range ratio tends to 1 as boxes shrink.
 
-Centres: per variable, Baumann's optimal centres c⁻ (best lower bound) and c⁺ (best
-upper bound) from the gradient enclosure [L, U] over [a, b]: c⁻ = (U a - L b)/(U - L),
-c⁺ = (U b - L a)/(U - L) when L < 0 < U, the matching end point when f is monotone in the
-variable (then that bound is exact up to rounding). This costs one more point evaluation
-than the midpoint form and is tighter (see ``tests/test_centred.py``).
+Centres (Baumann 1988): per variable with gradient enclosure [L, U] over [a, b], the lower
+bound is best for c⁻ = (U a - L b)/(U - L) and the upper bound for c⁺ = (U b - L a)/(U - L)
+when L < 0 < U; when f is monotone in the variable the matching end points (then that
+bound is exact up to rounding). One more point evaluation than the midpoint form
+(:func:`det_centred`), markedly tighter: see ``tests/test_centred.py``.
 
-Every function also accepts floats (a point box) and then returns the float point value,
-so generic code such as ``classify_box`` can call it for boxes and for points. Results
-with a NaN bound follow the Interval convention (undecided).
+Measured (tests/test_centred.py, boxes of angle width w, z width 0.1 m/rad · w): median
+width / sampled-range ratio of det K for w = 0.05, 0.025, 0.0125 rad: natural 11.6, 10.1,
+9.3; midpoint 3.7, 2.1, 1.5; Baumann 2.4, 1.2, 1.01. Legs: natural 3.1, Baumann 1.00;
+cos β: natural 9, Baumann 1.27, 1.04, 1.00. Cost per box (µs): det natural 1.9, midpoint
+17, Baumann 19; legs (all three) 0.6 vs 7.7; cos β (one joint) 0.7 vs 11.
+
+All public functions are ``@njit``; the ``*_enclosure`` ones also accept floats (a point)
+and then return the float values, so generic code (``classify_box``) can call them for boxes
+and for points. NaN bounds mean "undecided", as for Interval. Soundness needs f smooth on
+the box: det K and the legs are, away from ψ = 0, θ = ±180° (α undefined), where the Dual
+partials become infinite and the result falls back to the natural extension.
+
+Cache note: Numba caches these functions by this file only; after editing
+``coverings/dual.py`` or ``coverings/interval.py`` clear ``coverings/__pycache__``.
 """
 
 from __future__ import annotations
@@ -26,7 +38,14 @@ import math
 from numba import njit
 from numba.extending import overload
 
-from kinematics.tripod import det3, jacobian_rows, leg_length, platform_centre, platform_rotation
+from kinematics.tripod import (
+    det3,
+    jacobian_rows,
+    joint_angle_cosines,
+    leg_length,
+    platform_centre,
+    platform_rotation,
+)
 
 from .dual import variables
 from .interval import Interval, IntervalType, has_nan, hull, lower, mid, upper
@@ -35,16 +54,19 @@ __all__ = [
     "det_natural",
     "det_centred",
     "det_enclosure",
+    "det_sign_enclosure",
     "leg_natural",
     "leg_enclosures",
+    "cosine_natural",
+    "cosine_enclosures",
     "meet",
 ]
 
 
 @njit(cache=True)
 def meet(a, b):
-    """Intersection of two enclosures of the same quantity; a NaN enclosure is ignored
-    (both NaN -> NaN). Disjoint enclosures (impossible for sound inputs) give NaN."""
+    """Intersection of two enclosures of the same quantity; a NaN one is ignored (both NaN
+    -> NaN). Disjoint enclosures (impossible for sound inputs) give NaN."""
     if has_nan(a):
         return b
     if has_nan(b):
@@ -57,27 +79,42 @@ def meet(a, b):
 
 
 @njit(cache=True)
-def _baumann(lo, hi, dlo, dhi):
-    """Baumann's centres (c⁻, c⁺) in [lo, hi] for a partial enclosed by [dlo, dhi]."""
-    m = mid(Interval(lo, hi))
+def _baumann(x, g):
+    """Baumann's centres (c⁻, c⁺) in the Interval ``x`` for a partial enclosed by ``g``."""
+    lo = x.lo
+    hi = x.hi
+    dlo = g.lo
+    dhi = g.hi
     if math.isnan(dlo) or math.isnan(dhi):
+        m = mid(x)
         return m, m
     if dlo >= 0.0:
         return lo, hi
     if dhi <= 0.0:
         return hi, lo
     if math.isinf(dlo) or math.isinf(dhi):
+        m = mid(x)
         return m, m
     s = dhi - dlo
-    cm = (dhi * lo - dlo * hi) / s
+    cm = (dhi * lo - dlo * hi) / s  # any point of x is valid: rounding is harmless
     cp = (dhi * hi - dlo * lo) / s
     return min(max(cm, lo), hi), min(max(cp, lo), hi)
 
 
 @njit(cache=True)
-def _mean_value(fc, g0, g1, g2, x0, x1, x2, c0, c1, c2):
-    """f(c) + Σ g_k (x_k - c_k) in Interval arithmetic."""
-    return fc + g0 * (x0 - c0) + g1 * (x1 - c1) + g2 * (x2 - c2)
+def _mean_value(fc, d, z, psi, theta, cz, cp, ct):
+    """f(c) + Σ_k ∂_k f(B) (B_k - c_k) in Interval arithmetic (``d``: Dual[Interval])."""
+    return fc + d.d0 * (z - cz) + d.d1 * (psi - cp) + d.d2 * (theta - ct)
+
+
+@njit(cache=True)
+def _bounds_meet(d, flo, fhi):
+    """[lower(flo), upper(fhi)] ∩ d.val, or d.val if a bound is NaN."""
+    lo = lower(flo)
+    hi = upper(fhi)
+    if not lo <= hi:
+        return d.val
+    return meet(d.val, Interval(lo, hi))
 
 
 # ----------------------------------------------------------------------------------------
@@ -85,19 +122,20 @@ def _mean_value(fc, g0, g1, g2, x0, x1, x2, c0, c1, c2):
 # ----------------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
 def det_natural(z, psi, theta, r, R):
-    """Natural extension of det K = det3(jacobian_rows) (same sign as det J), or its
-    float value at a point."""
+    """Natural extension of det K = det3(jacobian_rows(ψ, θ, z, r, R)) (sign(det K) =
+    sign(det J)); the float value for float arguments."""
     return det3(jacobian_rows(psi, theta, z, r, R))
 
 
 @njit(cache=True, error_model="numpy")
 def _det_point(z, psi, theta, r, R):
-    """det K at the exact point (z, ψ, θ) (floats), enclosed in Interval arithmetic."""
+    """det K at the exact point (z, ψ, θ) (floats), enclosed by Interval arithmetic."""
     return det3(jacobian_rows(Interval(psi), Interval(theta), Interval(z), r, R))
 
 
 @njit(cache=True, error_model="numpy")
 def _det_dual(z, psi, theta, r, R):
+    """det K as a Dual[Interval] over the box: natural extension and gradient enclosure."""
     dz, dp, dt = variables(z, psi, theta)
     return det3(jacobian_rows(dp, dt, dz, r, R))
 
@@ -105,127 +143,97 @@ def _det_dual(z, psi, theta, r, R):
 @njit(cache=True, error_model="numpy")
 def det_centred(z, psi, theta, r, R):
     """Midpoint mean-value form of det K over the box of Intervals (z, ψ, θ), intersected
-    with the natural extension."""
+    with the natural extension (for comparison; :func:`det_enclosure` is tighter)."""
     d = _det_dual(z, psi, theta, r, R)
     cz = mid(z)
     cp = mid(psi)
     ct = mid(theta)
-    fc = _det_point(cz, cp, ct, r, R)
-    t = _mean_value(fc, d.d0, d.d1, d.d2, z, psi, theta, cz, cp, ct)
-    return meet(d.val, t)
-
-
-@njit(cache=True, error_model="numpy")
-def _det_baumann(z, psi, theta, r, R):
-    d = _det_dual(z, psi, theta, r, R)
-    z0, z1 = _baumann(z.lo, z.hi, d.d0.lo, d.d0.hi)
-    p0, p1 = _baumann(psi.lo, psi.hi, d.d1.lo, d.d1.hi)
-    t0, t1 = _baumann(theta.lo, theta.hi, d.d2.lo, d.d2.hi)
-    lo = lower(
-        _mean_value(_det_point(z0, p0, t0, r, R), d.d0, d.d1, d.d2, z, psi, theta, z0, p0, t0)
-    )
-    hi = upper(
-        _mean_value(_det_point(z1, p1, t1, r, R), d.d0, d.d1, d.d2, z, psi, theta, z1, p1, t1)
-    )
-    if not lo <= hi:  # NaN
-        return d.val
-    return meet(d.val, Interval(lo, hi))
+    return meet(d.val, _mean_value(_det_point(cz, cp, ct, r, R), d, z, psi, theta, cz, cp, ct))
 
 
 def _det_impl(z, psi, theta, r, R):  # pragma: no cover - typing stub
     raise NotImplementedError
 
 
-@overload(_det_impl)
+@overload(_det_impl, inline="always")
 def _ol_det_impl(z, psi, theta, r, R):
-    if any(isinstance(t, IntervalType) for t in (z, psi, theta)):
+    if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
+        return lambda z, psi, theta, r, R: det_natural(z, psi, theta, r, R)
 
-        def impl(z, psi, theta, r, R):
-            return _det_baumann(hull(z, z), hull(psi, psi), hull(theta, theta), r, R)
+    def impl(z, psi, theta, r, R):
+        z = hull(z, z)
+        psi = hull(psi, psi)
+        theta = hull(theta, theta)
+        d = _det_dual(z, psi, theta, r, R)
+        z0, z1 = _baumann(z, d.d0)
+        p0, p1 = _baumann(psi, d.d1)
+        t0, t1 = _baumann(theta, d.d2)
+        flo = _mean_value(_det_point(z0, p0, t0, r, R), d, z, psi, theta, z0, p0, t0)
+        fhi = _mean_value(_det_point(z1, p1, t1, r, R), d, z, psi, theta, z1, p1, t1)
+        return _bounds_meet(d, flo, fhi)
 
-        return impl
-    return lambda z, psi, theta, r, R: det_natural(z, psi, theta, r, R)
+    return impl
 
 
 @njit(cache=True, error_model="numpy")
 def det_enclosure(z, psi, theta, r, R):
     """Enclosure of det K = det3(jacobian_rows(ψ, θ, z, r, R)) over the box z [m], ψ, θ
-    [rad] (Intervals; floats allowed): Baumann-centred mean-value form ∩ natural
-    extension. For floats: the float value at the point. sign(det K) = sign(det J)."""
+    [rad] (Intervals or floats): Baumann-centred mean-value form ∩ natural extension.
+    All floats: the float value. sign(det K) = sign(det J)."""
     return _det_impl(z, psi, theta, r, R)
+
+
+@njit(cache=True, error_model="numpy")
+def det_sign_enclosure(z, psi, theta, r, R):
+    """As :func:`det_enclosure` where it matters for the sign: the natural extension if it
+    excludes 0 (cost ~1/10), otherwise the centred enclosure."""
+    d = det_natural(z, psi, theta, r, R)
+    if lower(d) > 0.0 or upper(d) < 0.0:
+        return d
+    return det_enclosure(z, psi, theta, r, R)
 
 
 # ----------------------------------------------------------------------------------------
 # leg lengths
 # ----------------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
-def _legs(z, psi, theta, r, R):
+def leg_natural(z, psi, theta, r, R):
+    """Natural extensions (float values for floats) of the leg lengths (l_1, l_2, l_3)."""
     m = platform_rotation(psi, theta)
     o = platform_centre(m, z, r)
     return (leg_length(m, o, r, R, 0), leg_length(m, o, r, R, 1), leg_length(m, o, r, R, 2))
 
 
 @njit(cache=True, error_model="numpy")
-def leg_natural(z, psi, theta, r, R):
-    """Natural extensions (or float values) of the three leg lengths l_1..l_3."""
-    return _legs(z, psi, theta, r, R)
-
-
-@njit(cache=True, error_model="numpy")
-def _legs_point(z, psi, theta, r, R):
-    return _legs(Interval(z), Interval(psi), Interval(theta), r, R)
-
-
-@njit(cache=True, error_model="numpy")
-def _leg_mv(d, fc, z, psi, theta, cz, cp, ct):
-    return meet(d.val, _mean_value(fc, d.d0, d.d1, d.d2, z, psi, theta, cz, cp, ct))
-
-
-@njit(cache=True, error_model="numpy")
-def _legs_centred(z, psi, theta, r, R):
-    dz, dp, dt = variables(z, psi, theta)
-    d = _legs(dz, dp, dt, r, R)
-    cz = mid(z)
-    cp = mid(psi)
-    ct = mid(theta)
-    fc = _legs_point(cz, cp, ct, r, R)
-    return (
-        _leg_mv(d[0], fc[0], z, psi, theta, cz, cp, ct),
-        _leg_mv(d[1], fc[1], z, psi, theta, cz, cp, ct),
-        _leg_mv(d[2], fc[2], z, psi, theta, cz, cp, ct),
-    )
-
-
-@njit(cache=True, error_model="numpy")
 def _leg_point(z, psi, theta, r, R, i):
+    """l_i at the exact point (z, ψ, θ) (floats), enclosed by Interval arithmetic."""
     m = platform_rotation(Interval(psi), Interval(theta))
     return leg_length(m, platform_centre(m, Interval(z), r), r, R, i)
 
 
 @njit(cache=True, error_model="numpy")
 def _leg_baumann(d, z, psi, theta, r, R, i):
-    z0, z1 = _baumann(z.lo, z.hi, d.d0.lo, d.d0.hi)
-    p0, p1 = _baumann(psi.lo, psi.hi, d.d1.lo, d.d1.hi)
-    t0, t1 = _baumann(theta.lo, theta.hi, d.d2.lo, d.d2.hi)
-    lo = lower(
-        _mean_value(_leg_point(z0, p0, t0, r, R, i), d.d0, d.d1, d.d2, z, psi, theta, z0, p0, t0)
-    )
-    hi = upper(
-        _mean_value(_leg_point(z1, p1, t1, r, R, i), d.d0, d.d1, d.d2, z, psi, theta, z1, p1, t1)
-    )
-    if not lo <= hi:  # NaN
-        return d.val
-    return meet(d.val, Interval(lo, hi))
+    z0, z1 = _baumann(z, d.d0)
+    p0, p1 = _baumann(psi, d.d1)
+    t0, t1 = _baumann(theta, d.d2)
+    flo = _mean_value(_leg_point(z0, p0, t0, r, R, i), d, z, psi, theta, z0, p0, t0)
+    fhi = _mean_value(_leg_point(z1, p1, t1, r, R, i), d, z, psi, theta, z1, p1, t1)
+    return _bounds_meet(d, flo, fhi)
 
 
 @njit(cache=True, error_model="numpy")
-def _legs_baumann(z, psi, theta, r, R):
+def _legs_midpoint(z, psi, theta, r, R):
+    """Midpoint mean-value forms of the legs ∩ natural extensions (for comparison)."""
     dz, dp, dt = variables(z, psi, theta)
-    d = _legs(dz, dp, dt, r, R)
+    d = leg_natural(dz, dp, dt, r, R)
+    cz = mid(z)
+    cp = mid(psi)
+    ct = mid(theta)
+    fc = leg_natural(Interval(cz), Interval(cp), Interval(ct), r, R)
     return (
-        _leg_baumann(d[0], z, psi, theta, r, R, 0),
-        _leg_baumann(d[1], z, psi, theta, r, R, 1),
-        _leg_baumann(d[2], z, psi, theta, r, R, 2),
+        meet(d[0].val, _mean_value(fc[0], d[0], z, psi, theta, cz, cp, ct)),
+        meet(d[1].val, _mean_value(fc[1], d[1], z, psi, theta, cz, cp, ct)),
+        meet(d[2].val, _mean_value(fc[2], d[2], z, psi, theta, cz, cp, ct)),
     )
 
 
@@ -233,19 +241,86 @@ def _legs_impl(z, psi, theta, r, R):  # pragma: no cover - typing stub
     raise NotImplementedError
 
 
-@overload(_legs_impl)
+@overload(_legs_impl, inline="always")
 def _ol_legs_impl(z, psi, theta, r, R):
-    if any(isinstance(t, IntervalType) for t in (z, psi, theta)):
+    if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
+        return lambda z, psi, theta, r, R: leg_natural(z, psi, theta, r, R)
 
-        def impl(z, psi, theta, r, R):
-            return _legs_centred(hull(z, z), hull(psi, psi), hull(theta, theta), r, R)
+    def impl(z, psi, theta, r, R):
+        z = hull(z, z)
+        psi = hull(psi, psi)
+        theta = hull(theta, theta)
+        dz, dp, dt = variables(z, psi, theta)
+        d = leg_natural(dz, dp, dt, r, R)
+        return (
+            _leg_baumann(d[0], z, psi, theta, r, R, 0),
+            _leg_baumann(d[1], z, psi, theta, r, R, 1),
+            _leg_baumann(d[2], z, psi, theta, r, R, 2),
+        )
 
-        return impl
-    return lambda z, psi, theta, r, R: _legs(z, psi, theta, r, R)
+    return impl
 
 
 @njit(cache=True, error_model="numpy")
 def leg_enclosures(z, psi, theta, r, R):
-    """Enclosures of the leg lengths (l_1, l_2, l_3) over the box: midpoint mean-value
-    form ∩ natural extension (floats: the point values)."""
+    """Enclosures of the leg lengths (l_1, l_2, l_3) [m] over the box (Intervals or
+    floats): Baumann-centred mean-value forms ∩ natural extensions. Floats: the values."""
     return _legs_impl(z, psi, theta, r, R)
+
+
+# ----------------------------------------------------------------------------------------
+# joint-angle cosines
+# ----------------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def cosine_natural(z, psi, theta, r, R, i):
+    """Natural extensions (float values for floats) of cos β_i^(1..3) (eqs 29-32) at E_i,
+    i = 0..2."""
+    m = platform_rotation(psi, theta)
+    return joint_angle_cosines(m, platform_centre(m, z, r), r, R, i)
+
+
+@njit(cache=True, error_model="numpy")
+def _cosine_point(z, psi, theta, r, R, i, j):
+    """cos β_i^(j) at the exact point (z, ψ, θ) (floats), enclosed by Interval arithmetic."""
+    return cosine_natural(Interval(z), Interval(psi), Interval(theta), r, R, i)[j]
+
+
+@njit(cache=True, error_model="numpy")
+def _cosine_baumann(d, z, psi, theta, r, R, i, j):
+    z0, z1 = _baumann(z, d.d0)
+    p0, p1 = _baumann(psi, d.d1)
+    t0, t1 = _baumann(theta, d.d2)
+    flo = _mean_value(_cosine_point(z0, p0, t0, r, R, i, j), d, z, psi, theta, z0, p0, t0)
+    fhi = _mean_value(_cosine_point(z1, p1, t1, r, R, i, j), d, z, psi, theta, z1, p1, t1)
+    return _bounds_meet(d, flo, fhi)
+
+
+def _cosines_impl(z, psi, theta, r, R, i):  # pragma: no cover - typing stub
+    raise NotImplementedError
+
+
+@overload(_cosines_impl, inline="always")
+def _ol_cosines_impl(z, psi, theta, r, R, i):
+    if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
+        return lambda z, psi, theta, r, R, i: cosine_natural(z, psi, theta, r, R, i)
+
+    def impl(z, psi, theta, r, R, i):
+        z = hull(z, z)
+        psi = hull(psi, psi)
+        theta = hull(theta, theta)
+        dz, dp, dt = variables(z, psi, theta)
+        d = cosine_natural(dz, dp, dt, r, R, i)
+        return (
+            _cosine_baumann(d[0], z, psi, theta, r, R, i, 0),
+            _cosine_baumann(d[1], z, psi, theta, r, R, i, 1),
+            _cosine_baumann(d[2], z, psi, theta, r, R, i, 2),
+        )
+
+    return impl
+
+
+@njit(cache=True, error_model="numpy")
+def cosine_enclosures(z, psi, theta, r, R, i):
+    """Enclosures of cos β_i^(1..3) at joint E_i (i = 0..2) over the box (Intervals or
+    floats): Baumann-centred mean-value forms ∩ natural extensions. Floats: the values."""
+    return _cosines_impl(z, psi, theta, r, R, i)

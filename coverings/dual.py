@@ -41,6 +41,13 @@ Derivative rules
       interior (Clarke gradient; the mean-value inclusion holds for Lipschitz functions).
     * division by a value containing 0 gives ``(-inf, inf)`` partials (float: inf/NaN).
 
+Performance
+    det3(jacobian_rows(...)): float 0.05 µs, Dual[float] 0.2 µs; Interval 1.9 µs,
+    Dual[Interval] 15 µs. For Interval components structural zeros stay exact ``[0, 0]``
+    (no widening by each operation) and bounds of magnitude below 1e-300 are moved
+    outward to ±1e-300 or 0: both sound, and they keep subnormal numbers (x86 slow path,
+    ~100 cycles per operation) out of the arithmetic, a factor ~4 in speed.
+
 Cache note
     As for Interval, the Numba type name carries a hash of this file, so cached code of
     functions whose *signature* contains a Dual is recompiled when this file changes;
@@ -325,10 +332,6 @@ def _iv_and_iv(a, b) -> bool:
     return isinstance(a, IntervalType) and isinstance(b, IntervalType)
 
 
-def _any_iv(*ts) -> bool:
-    return any(isinstance(t, IntervalType) for t in ts)
-
-
 @overload(_cl)
 def _ol_cl(x):
     if isinstance(x, IntervalType):
@@ -336,9 +339,10 @@ def _ol_cl(x):
     return lambda x: x
 
 
+# The kernels pass both operands in the component type (scalars converted by _like).
 @overload(_m)
 def _ol_m(a, b):
-    if not _any_iv(a, b):
+    if not _iv_and_iv(a, b):
         return lambda a, b: a * b
 
     def impl(a, b):
@@ -351,41 +355,37 @@ def _ol_m(a, b):
 
 @overload(_a)
 def _ol_a(a, b):
-    if not _any_iv(a, b):
+    if not _iv_and_iv(a, b):
         return lambda a, b: a + b
-    if _iv_and_iv(a, b):
 
-        def impl(a, b):
-            if _is_zero(a):
-                return b
-            if _is_zero(b):
-                return a
-            return _clean(a + b)
+    def impl(a, b):
+        if _is_zero(a):
+            return b
+        if _is_zero(b):
+            return a
+        return _clean(a + b)
 
-        return impl
-    return lambda a, b: _clean(a + b)
+    return impl
 
 
 @overload(_s)
 def _ol_s(a, b):
-    if not _any_iv(a, b):
+    if not _iv_and_iv(a, b):
         return lambda a, b: a - b
-    if _iv_and_iv(a, b):
 
-        def impl(a, b):
-            if _is_zero(b):
-                return a
-            if _is_zero(a):
-                return -b
-            return _clean(a - b)
+    def impl(a, b):
+        if _is_zero(b):
+            return a
+        if _is_zero(a):
+            return -b
+        return _clean(a - b)
 
-        return impl
-    return lambda a, b: _clean(a - b)
+    return impl
 
 
 @overload(_d)
 def _ol_d(a, b):
-    if not _any_iv(a, b):
+    if not _iv_and_iv(a, b):
         return lambda a, b: a / b
 
     def impl(a, b):
@@ -398,10 +398,13 @@ def _ol_d(a, b):
 
 @overload(_like)
 def _ol_like(s, x):
-    """Scalar ``s`` as an Interval if ``x`` is one (so that ``s**2`` is rounded outward)."""
-    if isinstance(x, IntervalType) and not isinstance(s, IntervalType):
+    """Scalar ``s`` in the component type of ``x``: an Interval (ints beyond 2**53 widened)
+    if ``x`` is one, else a float64."""
+    if isinstance(x, IntervalType):
+        if isinstance(s, IntervalType):
+            return lambda s, x: s
         return lambda s, x: hull(s, s)
-    return lambda s, x: s
+    return lambda s, x: float(s)
 
 
 @overload(_zero_like)
@@ -552,7 +555,7 @@ def _pown(a, n):
     if n == 0:
         z = _zero_like(a.val)
         return Dual(v, z, z, z)
-    return _chain(a, v, _m(n, _cl(a.val ** (n - 1))))
+    return _chain(a, v, _m(_like(n, v), _cl(a.val ** (n - 1))))
 
 
 @njit(cache=True, error_model="numpy")
@@ -563,7 +566,7 @@ def _abs(a):
 @njit(cache=True, error_model="numpy")
 def _sqrt(a):
     s = _cl(math.sqrt(a.val))
-    return _chain(a, s, _d(0.5, s))
+    return _chain(a, s, _d(_like(0.5, s), s))
 
 
 @njit(cache=True, error_model="numpy")
@@ -574,7 +577,7 @@ def _exp(a):
 
 @njit(cache=True, error_model="numpy")
 def _log(a):
-    return _chain(a, math.log(a.val), _d(1.0, a.val))
+    return _chain(a, math.log(a.val), _d(_like(1.0, a.val), a.val))
 
 
 @njit(cache=True, error_model="numpy")
@@ -589,7 +592,8 @@ def _cos(a):
 
 @njit(cache=True, error_model="numpy")
 def _atan(a):
-    return _chain(a, math.atan(a.val), _d(1.0, _a(1.0, _cl(a.val**2))))
+    one = _like(1.0, a.val)
+    return _chain(a, math.atan(a.val), _d(one, _a(one, _cl(a.val**2))))
 
 
 @njit(cache=True, error_model="numpy")
@@ -614,16 +618,14 @@ def _atan2(a, b):
 @njit(cache=True, error_model="numpy")
 def _atan2_ds(a, s):
     y = a.val
-    s2 = _like(s, y) ** 2
-    g = _atan2_guard(y, s, _d(s, _a(_cl(y**2), s2)))
+    g = _atan2_guard(y, s, _d(s, _a(_cl(y**2), _cl(s**2))))
     return _chain(a, math.atan2(y, s), g)
 
 
 @njit(cache=True, error_model="numpy")
 def _atan2_sd(s, b):
     x = b.val
-    s2 = _like(s, x) ** 2
-    g = _atan2_guard(s, x, -_d(s, _a(s2, _cl(x**2))))
+    g = _atan2_guard(s, x, -_d(s, _a(_cl(s**2), _cl(x**2))))
     return _chain(b, math.atan2(s, x), g)
 
 
@@ -640,9 +642,9 @@ def _register_binary(fn, dd, ds, sd):
                 return lambda a, b: dd(a, b)
             return None
         if _is_dual(a) and _is_scalar_for(a, b):
-            return lambda a, b: ds(a, b)
+            return lambda a, b: ds(a, _like(b, a.val))
         if _is_dual(b) and _is_scalar_for(b, a):
-            return lambda a, b: sd(a, b)
+            return lambda a, b: sd(_like(a, b.val), b)
         return None
 
     return _ol

@@ -394,28 +394,49 @@ def _step(v, n):
     return -_i2f(-k)
 
 
+#: Outward-rounded bounds that would be zero or subnormal are replaced by ±_TINY or 0 (still
+#: outward): one step from an exact 0 is the subnormal 5e-324, and subnormal operands make
+#: every later floating-point operation ~100x slower on x86.
+_TINY = 1e-300
+
+
+@njit(cache=True, inline="always")
+def _tiny_lo(w):
+    if -_TINY < w < _TINY:
+        return -_TINY if w <= 0.0 else 0.0
+    return w
+
+
+@njit(cache=True, inline="always")
+def _tiny_hi(w):
+    if -_TINY < w < _TINY:
+        return _TINY if w >= 0.0 else 0.0
+    return w
+
+
 @njit(cache=True)
 def _dn(v):
-    """Next float64 below ``v`` (``np.nextafter(v, -inf)``; ``+inf`` -> max float)."""
-    return _step(v, -1)
+    """A float64 below ``v``: ``np.nextafter(v, -inf)`` (``+inf`` -> max float), except that
+    results in (-1e-300, 1e-300) become -1e-300 or 0 (see :data:`_TINY`)."""
+    return _tiny_lo(_step(v, -1))
 
 
 @njit(cache=True)
 def _up(v):
-    """Next float64 above ``v`` (``np.nextafter(v, inf)``)."""
-    return _step(v, 1)
+    """A float64 above ``v``: ``np.nextafter(v, inf)``, with the same tiny-value rule."""
+    return _tiny_hi(_step(v, 1))
 
 
 @njit(cache=True)
 def _widen_lo(v, n_ulp):
-    """``v`` moved ``n_ulp`` float64 steps down."""
-    return _step(v, -n_ulp)
+    """``v`` moved ``n_ulp`` float64 steps down (tiny-value rule of :func:`_dn`)."""
+    return _tiny_lo(_step(v, -n_ulp))
 
 
 @njit(cache=True)
 def _widen_hi(v, n_ulp):
-    """``v`` moved ``n_ulp`` float64 steps up."""
-    return _step(v, n_ulp)
+    """``v`` moved ``n_ulp`` float64 steps up (tiny-value rule of :func:`_up`)."""
+    return _tiny_hi(_step(v, n_ulp))
 
 
 @njit(cache=True)

@@ -9,6 +9,12 @@ Proven on each box (interval enclosures of the kinematics formulas of
 * the singularity condition, eqs (27)-(28): sign(det J) = the required sign, strictly
   (det J = 0 is singular) (bit 12).
 
+Each constraint is first enclosed by its natural interval extension; on small boxes (angle
+widths ≤ ``centred_width``) a constraint it leaves undecided is enclosed again by a
+mean-value (centred) form (:mod:`coverings.centred`), whose overestimation vanishes as the
+box shrinks — ~5x fewer boundary boxes at δ = 5 mm. On large boxes the centred forms cost
+more than they help.
+
 Link intersections are *not* proven on boxes: like the paper, they are checked at the
 grid nodes of each box (:mod:`coverings.workspace`), and reported apart.
 """
@@ -31,12 +37,16 @@ from kinematics.tripod import (
     platform_rotation,
 )
 
-from .interval import Interval, lower, upper
+from .centred import cosine_enclosures, det_enclosure, leg_enclosures
+from .interval import Interval, lower, upper, width
 from .paving import INNER, OUTSIDE, UNDECIDED
 
 BIT_LEG = 1  # << i
 BIT_BETA = 1 << 3  # << (3 i + j)
 BIT_DET = 1 << 12
+LEG_BITS = 7
+JOINT_BITS = 7 * BIT_BETA  # the three angles at one joint, shifted by 3 i
+BETA_BITS = ((1 << 9) - 1) * BIT_BETA
 CONSTRAINT_NAMES = (
     [f"leg{i + 1}" for i in range(3)]
     + [f"beta{i + 1}^({j + 1})" for i in range(3) for j in range(3)]
@@ -44,7 +54,20 @@ CONSTRAINT_NAMES = (
 )
 
 # packed parameters
-P_r, P_R, P_LMIN, P_LMAX, P_SIGN, P_CBMIN, P_CBMAX, P_USE_BETA, P_DET_MARGIN = range(9)
+(
+    P_r,
+    P_R,
+    P_LMIN,
+    P_LMAX,
+    P_SIGN,
+    P_CBMIN,
+    P_CBMAX,
+    P_USE_BETA,
+    P_DET_MARGIN,
+    P_CENTRED,
+    P_CENTRED_GROUPS,
+) = range(11)
+CENTRED_GROUPS = {"legs": 1, "joint_angles": 2, "det": 4}
 
 #: Margins of the float point test (:func:`point_feasible`): far above the rounding error of
 #: the formulas (~1e-15 relative), so a point passing them is feasible for certain.
@@ -60,17 +83,26 @@ class TripodConstraints:
     tripod: TripodParams
     det_sign: int = -1
     joint_angles: bool = True
+    # rad: use centred forms on boxes at most this wide in ψ, θ; None = the width of the
+    # covering's final boxes (1.25·δ / angle_scale, set by coverings.workspace.cover_tripod)
+    centred_width: float | None = None
+    centred: tuple[str, ...] = ("legs", "joint_angles", "det")  # which constraints get them
 
     def packed(self, margins: bool = False) -> np.ndarray:
         """Parameter vector for the kernels; ``margins`` shrinks the feasible set by the
         point-test margins (for float evaluation at nodes)."""
         t = self.tripod
-        p = np.zeros(9)
+        p = np.zeros(11)
         p[P_r], p[P_R] = t.platform_radius, t.base_radius
         p[P_LMIN], p[P_LMAX] = t.leg_min, t.leg_max
         p[P_SIGN] = float(self.det_sign)
         p[P_CBMIN], p[P_CBMAX] = math.cos(t.joint_angle_min), math.cos(t.joint_angle_max)
         p[P_USE_BETA] = 1.0 if self.joint_angles else 0.0
+        p[P_CENTRED] = 0.06 if self.centred_width is None else self.centred_width
+        unknown = set(self.centred) - set(CENTRED_GROUPS)
+        if unknown:
+            raise ValueError(f"centred: unknown group(s) {sorted(unknown)}")
+        p[P_CENTRED_GROUPS] = float(sum(CENTRED_GROUPS[g] for g in set(self.centred)))
         if margins:
             p[P_LMIN] += LEG_MARGIN
             p[P_LMAX] -= LEG_MARGIN
@@ -89,48 +121,92 @@ class TripodConstraints:
         return classify
 
 
+@njit(cache=True, inline="always")
+def _test(v, lo_ok, hi_ok):
+    """(definitely out, undecided) for v ⊆ [lo_ok, hi_ok] (an Interval or a float)."""
+    a = lower(v)
+    b = upper(v)
+    return (a > hi_ok or b < lo_ok), not (a >= lo_ok and b <= hi_ok)
+
+
 @njit(cache=True)
 def classify_box(z, psi, theta, p, todo):
     """(code, undecided bits) of one box given as Intervals z [m], ψ, θ [rad] (or floats: a
-    point). Only the constraints whose bit is set in ``todo`` are evaluated."""
+    point). Only the constraints whose bit is set in ``todo`` are evaluated.
+
+    Order (cheap and decisive first): natural extensions of legs, joint angles, det J; then,
+    on small boxes, the centred forms of det J (if det J stays undecided the box is
+    boundary whatever the rest says, so nothing more is spent on it), legs, joint angles.
+    """
     r = p[P_r]
     R = p[P_R]
     lmin = p[P_LMIN]
     lmax = p[P_LMAX]
+    cbmin = p[P_CBMIN]
+    cbmax = p[P_CBMAX]
+    small = width(psi) <= p[P_CENTRED] and width(theta) <= p[P_CENTRED] and width(psi) > 0.0
+    groups = np.int64(p[P_CENTRED_GROUPS]) if small else 0
     m = platform_rotation(psi, theta)
     o = platform_centre(m, z, r)
     undecided = 0
     for i in range(3):
-        if not todo & (BIT_LEG << i):
-            continue
-        li = leg_length(m, o, r, R, i)
-        lo_ = lower(li)
-        hi_ = upper(li)
-        if lo_ > lmax or hi_ < lmin:
-            return OUTSIDE, BIT_LEG << i
-        if not (lo_ >= lmin and hi_ <= lmax):
-            undecided |= BIT_LEG << i
-    if p[P_USE_BETA] != 0.0 and todo & (((1 << 9) - 1) * BIT_BETA):
-        cbmin = p[P_CBMIN]
-        cbmax = p[P_CBMAX]
+        if todo & (BIT_LEG << i):
+            out, und = _test(leg_length(m, o, r, R, i), lmin, lmax)
+            if out:
+                return OUTSIDE, BIT_LEG << i
+            if und:
+                undecided |= BIT_LEG << i
+    use_beta = p[P_USE_BETA] != 0.0
+    if use_beta and todo & BETA_BITS:
         for i in range(3):
+            if not todo & (JOINT_BITS << (3 * i)):
+                continue
             cb = joint_angle_cosines(m, o, r, R, i)
             for j in range(3):
-                if not todo & (BIT_BETA << (3 * i + j)):
-                    continue
-                lo_ = lower(cb[j])
-                hi_ = upper(cb[j])
-                if lo_ > cbmin or hi_ < cbmax:
-                    return OUTSIDE, BIT_BETA << (3 * i + j)
-                if not (lo_ >= cbmax and hi_ <= cbmin):
-                    undecided |= BIT_BETA << (3 * i + j)
+                bit = BIT_BETA << (3 * i + j)
+                if todo & bit:
+                    out, und = _test(cb[j], cbmax, cbmin)
+                    if out:
+                        return OUTSIDE, bit
+                    if und:
+                        undecided |= bit
     sign = p[P_SIGN]
     if sign != 0.0 and todo & BIT_DET:
         d = det3(jacobian_rows(psi, theta, z, r, R)) * sign
         if upper(d) <= 0.0:
             return OUTSIDE, BIT_DET
         if not lower(d) > p[P_DET_MARGIN]:
-            undecided |= BIT_DET
+            if groups & 4:
+                d = det_enclosure(z, psi, theta, r, R) * sign
+                if upper(d) <= 0.0:
+                    return OUTSIDE, BIT_DET
+                if not lower(d) > p[P_DET_MARGIN]:
+                    return UNDECIDED, undecided | BIT_DET
+            else:
+                undecided |= BIT_DET
+    if groups & 1 and undecided & LEG_BITS:
+        le = leg_enclosures(z, psi, theta, r, R)
+        for i in range(3):
+            if undecided & (BIT_LEG << i):
+                out, und = _test(le[i], lmin, lmax)
+                if out:
+                    return OUTSIDE, BIT_LEG << i
+                if not und:
+                    undecided &= ~(BIT_LEG << i)
+    if groups & 2 and undecided & BETA_BITS:
+        for i in range(3):
+            bits = JOINT_BITS << (3 * i)
+            if not undecided & bits:
+                continue
+            cc = cosine_enclosures(z, psi, theta, r, R, i)
+            for j in range(3):
+                bit = BIT_BETA << (3 * i + j)
+                if undecided & bit:
+                    out, und = _test(cc[j], cbmax, cbmin)
+                    if out:
+                        return OUTSIDE, bit
+                    if not und:
+                        undecided &= ~bit
     return (INNER if undecided == 0 else UNDECIDED), undecided
 
 

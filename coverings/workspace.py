@@ -31,6 +31,7 @@ All voxel sets are in frame 1 (the tripod base frame, which tilts with φ).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -82,6 +83,9 @@ def cover_tripod(scene: Scene, constraints: TripodConstraints | None = None,
                  progress=None) -> Paving:  # fmt: skip
     """Covering of the scene's (z, ψ, θ) box at δ = scene.covering.delta."""
     constraints = constraints or TripodConstraints(scene.tripod, det_sign=scene.tripod.det_sign)
+    if constraints.centred_width is None:  # centred forms on the final (δ-sized) boxes
+        cw = 1.25 * scene.covering.delta / scene.covering.angle_scale
+        constraints = dataclasses.replace(constraints, centred_width=cw)
     lo, hi, scale = covering_box(scene)
     return pave(
         constraints.classifier(), lo, hi, scale=scale, delta=scene.covering.delta,

@@ -65,6 +65,11 @@ B = {n: i for i, n in enumerate(BINARY)}
 # operand modes: D = Dual, F = float, N = int, I = Interval (Dual[Interval] only)
 MODES = ("DD", "DF", "FD", "DN", "ND")
 IV_MODES = ("DI", "ID")
+INPLACE = ("iadd", "isub", "imul", "idiv")
+FLOAT_CASES = [(n, m) for n in BINARY for m in MODES if n not in INPLACE or m in ("DD", "DF")]
+IV_CASES = [
+    (n, m) for n in BINARY for m in MODES + IV_MODES if n not in INPLACE or m in ("DD", "DF")
+]
 RUNTIME_N = 4  # exponent of "pown" (a runtime integer)
 
 
@@ -120,8 +125,11 @@ def _binary(a, b, op):
         return a * b
     if op == 3:
         return a / b
-    if op == 4:
-        return math.atan2(a, b)
+    return math.atan2(a, b)
+
+
+@njit(cache=True, error_model="numpy")
+def _inplace(a, b, op):
     c = a
     if op == 5:
         c += b
@@ -136,7 +144,12 @@ def _binary(a, b, op):
 
 @njit(cache=True, error_model="numpy")
 def _binary_modes(x, y, sf, si, op, mode):
-    """``x``, ``y`` Duals; scalars ``sf`` (float) and ``si`` (int) replace one operand."""
+    """``x``, ``y`` Duals; scalars ``sf`` (float) and ``si`` (int) replace one operand.
+    In-place operators (op >= 5) only in modes DD and DF (they share the kernels)."""
+    if op >= 5:
+        if mode == 0:
+            return _inplace(x, y, op)
+        return _inplace(x, sf, op)
     if mode == 0:
         return _binary(x, y, op)
     if mode == 1:
@@ -324,8 +337,7 @@ def test_unary_float_partials(name):
         _assert_close(out[:, 0], UNARY_REF[name](x), f"{name} value", tol=1e-15)
 
 
-@pytest.mark.parametrize("mode", MODES)
-@pytest.mark.parametrize("name", BINARY)
+@pytest.mark.parametrize(("name", "mode"), FLOAT_CASES)
 def test_binary_float_partials(name, mode):
     rng = np.random.default_rng([SEED, 50 + B[name], MODES.index(mode)])
     x, y, sf, si = _binary_data(name, rng, 2000)
@@ -334,10 +346,9 @@ def test_binary_float_partials(name, mode):
     a = {"DD": x, "DF": x, "FD": sf, "DN": x, "ND": si.astype(float)}[mode]
     b = {"DD": y, "DF": sf, "FD": y, "DN": si.astype(float), "ND": y}[mode]
     da, db = _binary_ref(_binary_base(name), a, b)
+    # the first operand is seeded e0, the second e1; a scalar operand has no partials
     want0 = da if mode[0] == "D" else np.zeros_like(da)
-    want1 = db if mode[1] == "D" and mode == "DD" else np.zeros_like(db)
-    if mode in ("FD", "ND"):  # the Dual operand is the second one, seeded e1
-        want1 = db
+    want1 = db if mode[1] == "D" else np.zeros_like(db)
     _assert_close(out[:, 1], want0, f"d0 {name}/{mode}")
     _assert_close(out[:, 2], want1, f"d1 {name}/{mode}")
     assert np.all(out[:, 3] == 0.0)
@@ -394,8 +405,7 @@ def test_unary_interval_encloses(name):
     assert p.size >= 10_000
 
 
-@pytest.mark.parametrize("mode", MODES + IV_MODES)
-@pytest.mark.parametrize("name", BINARY)
+@pytest.mark.parametrize(("name", "mode"), IV_CASES)
 def test_binary_interval_encloses(name, mode):
     rng = np.random.default_rng([SEED, 300 + B[name], (MODES + IV_MODES).index(mode)])
     n = 2000

@@ -521,6 +521,9 @@ def test_tightness_vs_mpmath_iv(name):
         bounds = (alo[i], ahi[i], blo[i], bhi[i]) if name in BINARY else (alo[i], ahi[i])
         nlo, nhi = ref.naive_range(name, *bounds)
         wlo, whi = widened(np.float64(nlo), np.float64(nhi), tol)
+        # bounds within 1e-300 of zero are rounded outward to ±1e-300 (interval._TINY)
+        wlo = -1e-300 if abs(wlo) < 1e-300 else wlo
+        whi = 1e-300 if abs(whi) < 1e-300 else whi
         assert wlo <= rlo[i] and rhi[i] <= whi, (name, bounds, (rlo[i], rhi[i]), (nlo, nhi))
 
 
@@ -590,9 +593,10 @@ def test_infinite_arithmetic_cases():
     r = _binary(B["sub"], Interval(1.0, inf), Interval(1.0, inf))
     assert (r.lo, r.hi) == (-inf, inf)
     r = _binary(B["mul"], Interval(0.0, 0.0), Interval(-inf, inf))
-    assert r.lo <= 0.0 <= r.hi and width(r) < 1e-300
+    # zero bounds are rounded outward to ±1e-300, never to subnormals (see interval._TINY)
+    assert r.lo <= 0.0 <= r.hi and width(r) <= 2.0000001e-300
     r = _binary(B["mul"], Interval(0.0, 1.0), Interval(1.0, inf))
-    assert r.lo <= 0.0 and r.lo > -1e-300 and r.hi == inf
+    assert r.lo <= 0.0 and r.lo >= -1e-300 and r.hi == inf
     r = _binary(B["div"], Interval(0.0, 0.0), Interval(0.0, 0.0))
     assert (r.lo, r.hi) == (-inf, inf)
     r = _binary(B["div"], Interval(1.0, 2.0), Interval(-1.0, 1.0))
@@ -895,3 +899,20 @@ def test_step_matches_nextafter(v, n):
 def test_type_name_carries_source_hash():
     # functions with Interval in their signature are recompiled when interval.py changes
     assert interval_type.name.startswith("Interval[") and len(interval_type.name) > 10
+
+
+def test_outward_rounding_never_produces_subnormals():
+    """Subnormal bounds slow all later arithmetic ~100x; the tiny-value rule avoids them."""
+    tiny = np.finfo(np.float64).tiny  # smallest normal
+    cases = [
+        _binary(B["add"], Interval(1.0, 2.0), Interval(-1.0, -2.0 + 1.0)),
+        _binary(B["mul"], Interval(0.0, 0.0), Interval(-3.0, 5.0)),
+        _binary(B["sub"], Interval(0.5, 0.5), Interval(0.5, 0.5)),
+        _binary(B["mul"], Interval(1e-200, 2e-200), Interval(1e-150, 1e-140)),
+    ]
+    for r in cases:
+        for v in (r.lo, r.hi):
+            assert v == 0.0 or abs(v) >= tiny, (r, v)
+        assert r.lo <= r.hi
+    r = cases[2]
+    assert r.lo <= 0.0 <= r.hi

@@ -112,3 +112,26 @@ def test_paving_is_a_partition_of_what_it_keeps():
     for m in mids:
         inside = np.all((boxes_lo <= m) & (m <= boxes_hi), axis=1)
         assert inside.sum() == 1
+
+
+def test_centred_forms_are_sound_and_tighter():
+    """At δ = 5 mm on a sub-box the final boxes get the centred (mean-value) forms."""
+    scene = load_scene()
+    tp = dataclasses.replace(
+        load_scene().tripod, z_range=(0.30, 0.45), psi_range=(0.2, 0.7), theta_range=(-0.6, -0.1)
+    )
+    scene = dataclasses.replace(scene, tripod=tp)
+    natural = TripodConstraints(tp, det_sign=-1, joint_angles=True, centred=())
+    centred = TripodConstraints(tp, det_sign=-1, joint_angles=True)
+    pn = cover_tripod(scene, natural)
+    pc = cover_tripod(scene, centred)
+    assert pc.n_boundary < 0.6 * pn.n_boundary
+    assert pc.volume("inner") > pn.volume("inner")
+    lo, hi, _ = covering_box(scene)
+    x = lo + (hi - lo) * np.random.default_rng(11).random((60_000, 3))
+    x = np.concatenate([x, pc.inner_lo, pc.inner_hi, pc.boundary_lo[:3000]])
+    codes, _ = classify_points(centred, x)
+    in_inner = pc.contains(x, "inner")
+    in_bnd = pc.contains(x, "boundary")
+    assert not (in_inner & (codes == OUTSIDE)).any()
+    assert not ((codes == INNER) & ~(in_inner | in_bnd)).any()
