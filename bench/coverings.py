@@ -99,9 +99,7 @@ def main() -> None:
 
     scene = load_scene()
     dmm = args.delta_mm or (20.0 if args.quick else scene.covering.delta / MM)
-    scene = dataclasses.replace(
-        scene, covering=dataclasses.replace(scene.covering, delta=dmm * MM)
-    )
+    scene = dataclasses.replace(scene, covering=dataclasses.replace(scene.covering, delta=dmm * MM))
     tp = scene.tripod
     lo, hi, scale = covering_box(scene)
     s = scene.covering.angle_scale
@@ -127,12 +125,18 @@ def main() -> None:
     print(f"tripod covering at δ = {dmm:g} mm, angles scaled by {s / MM:g} mm/rad, box "
           f"z∈[{lo[0] / MM:g},{hi[0] / MM:g}] mm, ψ,θ∈[{math.degrees(lo[1]):g},"
           f"{math.degrees(hi[1]):g}]°")  # fmt: skip
-    print(f"  ours, legs only:        {t_legs:8.3f} s  {p_legs.n_inner:8d} inner "
-          f"{p_legs.n_boundary:8d} boundary  {p_legs.evaluations:9d} box evaluations")
-    print(f"  ours, all constraints:  {t_full:8.3f} s  {p_full.n_inner:8d} inner "
-          f"{p_full.n_boundary:8d} boundary  {p_full.evaluations:9d} box evaluations")
-    print(f"  ours, workspace (covering + O' voxels certain/possible, no links): {t_ws:.3f} s "
-          f"({ws.inner.count} / {ws.inner.count + ws.boundary.count} voxels)")
+    print(
+        f"  ours, legs only:        {t_legs:8.3f} s  {p_legs.n_inner:8d} inner "
+        f"{p_legs.n_boundary:8d} boundary  {p_legs.evaluations:9d} box evaluations"
+    )
+    print(
+        f"  ours, all constraints:  {t_full:8.3f} s  {p_full.n_inner:8d} inner "
+        f"{p_full.n_boundary:8d} boundary  {p_full.evaluations:9d} box evaluations"
+    )
+    print(
+        f"  ours, workspace (covering + O' voxels certain/possible, no links): {t_ws:.3f} s "
+        f"({ws.inner.count} / {ws.inner.count + ws.boundary.count} voxels)"
+    )
     if args.no_codac:
         return
     rng = np.random.default_rng(0)
@@ -150,13 +154,17 @@ def main() -> None:
     res = json.loads(proc.stdout)
     ours_legs = legs_and_jacobian(samples, tp.platform_radius, tp.base_radius)[0]
     err = float(np.abs(np.array(res["samples"]) - ours_legs).max())
-    print(f"  codac sivia, legs only: {res['seconds']:8.3f} s  {res['inner']:8d} inner "
-          f"{res['boundary']:8d} boundary   (formula agreement at 20 points: {err:.1e} m)")
+    print(
+        f"  codac sivia, legs only: {res['seconds']:8.3f} s  {res['inner']:8d} inner "
+        f"{res['boundary']:8d} boundary   (formula agreement at 20 points: {err:.1e} m)"
+    )
     print(f"  ratio codac / ours (legs only, equal δ): {res['seconds'] / t_legs:.1f}x")
     vol_scale = s * s
-    print(f"  boundary volume (m·m²-scaled): ours {p_legs.volume('boundary') * vol_scale:.5f}, "
-          f"codac {res['boundary_volume']:.5f}; inner: ours "
-          f"{p_legs.volume('inner') * vol_scale:.5f}, codac {res['inner_volume']:.5f}")
+    print(
+        f"  boundary volume (m·m²-scaled): ours {p_legs.volume('boundary') * vol_scale:.5f}, "
+        f"codac {res['boundary_volume']:.5f}; inner: ours "
+        f"{p_legs.volume('inner') * vol_scale:.5f}, codac {res['inner_volume']:.5f}"
+    )
 
 
 if __name__ == "__main__":

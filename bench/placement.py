@@ -55,10 +55,14 @@ def main() -> None:
     cases = [p for p in scene.poses if p.expect in ("safe", "possible", "intersect")]
     pc.check(cases[0].config.x_s, cases[0].config.y_s, cases[0].config.lam)  # compile
     _brute(np.zeros((2, 3)), np.zeros((2, 3)))
-    print(f"tripod area: {tri.count} voxels (δ = {tri.delta / MM:g} mm), serial area: "
-          f"{ser.count} voxels; index built in {t_index:.2f} s (once)")
-    print(f"{'placement':<42} {'Δ [mm]':>8} {'verdict':>10} {'ours [ms]':>10} "
-          f"{'brute [ms]':>11} {'brute/ours':>11} {'paper/ours':>11}")
+    print(
+        f"tripod area: {tri.count} voxels (δ = {tri.delta / MM:g} mm), serial area: "
+        f"{ser.count} voxels; index built in {t_index:.2f} s (once)"
+    )
+    print(
+        f"{'placement':<42} {'Δ [mm]':>8} {'verdict':>10} {'ours [ms]':>10} "
+        f"{'brute [ms]':>11} {'brute/ours':>11} {'paper/ours':>11}"
+    )
     a_pts = tri.to_points()
     for p in cases:
         c = p.config
@@ -73,8 +77,10 @@ def main() -> None:
         d2 = _brute(b_pts, a_pts)
         brute = time.perf_counter() - t
         assert abs(math.sqrt(d2.min()) - r.distance) < 1e-9, "brute force disagrees"
-        print(f"{p.name:<42} {r.distance / MM:8.1f} {r.verdict:>10} {ours * 1e3:10.2f} "
-              f"{brute * 1e3:11.0f} {brute / ours:11.0f} {PAPER_SECONDS / ours:11.0f}")
+        print(
+            f"{p.name:<42} {r.distance / MM:8.1f} {r.verdict:>10} {ours * 1e3:10.2f} "
+            f"{brute * 1e3:11.0f} {brute / ours:11.0f} {PAPER_SECONDS / ours:11.0f}"
+        )
     pr = scene.placement_ranges
     xs = np.arange(pr.x_range[0], pr.x_range[1] + 1e-9, args.map_step_mm * MM)
     ys = np.arange(pr.y_range[0], pr.y_range[1] + 1e-9, args.map_step_mm * MM)
@@ -84,8 +90,10 @@ def main() -> None:
     pc.map(xs, ys, lams)
     dt = time.perf_counter() - t
     n = len(xs) * len(ys) * len(lams)
-    print(f"placement map: {n} placements in {dt:.2f} s = {n / dt:.0f} placements/s "
-          f"({dt / n * 1e3:.2f} ms each)")
+    print(
+        f"placement map: {n} placements in {dt:.2f} s = {n / dt:.0f} placements/s "
+        f"({dt / n * 1e3:.2f} ms each)"
+    )
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ def test_map_clouds_follow_lambda(view, tmp_path):
     save_map(path, sc, xs, ys, lams, d, 0.037)
     pm = PlacementMapView(view)  # picks the file up from out_dir
     assert pm.data is not None and len(pm.clouds) == 3
+    assert view.placement_map.data is None  # built before the file existed
     assert not any(c.visible for c in pm.clouds)  # off until toggled
     pm.toggle.value = True
     view.set_pose(lam=100 * DEG)

@@ -145,6 +145,8 @@ class CellView:
     ) -> None:
         from .gui import CellGui
         from .layers_view import LayersView
+        from .placement_view import PlacementMapView
+        from .trajectory_view import TrajectoryPlayer
 
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
         self.model = CellModel.from_scene(self.scene)
@@ -172,6 +174,8 @@ class CellView:
         self._build_scene(segments)
         self.layers = LayersView(self, layers_dir)
         self.gui = CellGui(self)
+        self.player = TrajectoryPlayer(self)  # the "Trajectory" folder
+        self.placement_map = PlacementMapView(self)  # the "Placement map" folder
         self.update()
         if load_layers:
             self.layers.load(layers_dir, background=background_layers)
@@ -207,6 +211,10 @@ class CellView:
     def reset(self) -> ViewSummary:
         """Back to the start pose."""
         return self.set_pose(self.home)
+
+    def load_trajectory(self, path: str | Path):
+        """Load, validate and check a trajectory file into the player; returns its report."""
+        return self.player.load(path)
 
     def load_layers(self, directory: str | Path | None = None, *, background: bool = False):
         """Load covering layers from ``directory``; returns (layers, problems) or, with

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import argparse
 
+from .reproduce import _reproduce
+from .trajectory_cmd import register as _trajectory
+
 
 def _view(sub: argparse._SubParsersAction) -> None:
     from .cli import add_scene_argument
@@ -323,4 +326,4 @@ def _placement(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-REGISTRARS = [_view, _covering, _placement]
+REGISTRARS = [_view, _covering, _placement, _reproduce, _trajectory]

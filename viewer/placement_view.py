@@ -91,9 +91,13 @@ class PlacementMapView:
         for a in range(len(lams)):
             self.clouds.append(
                 self.view.server.scene.add_point_cloud(
-                    f"/placement_map/lambda_{a}", points=pts,
-                    colors=COLORS[ver[a].ravel()], point_size=size, point_shape="square",
-                    precision="float32", visible=False,
+                    f"/placement_map/lambda_{a}",
+                    points=pts,
+                    colors=COLORS[ver[a].ravel()],
+                    point_size=size,
+                    point_shape="square",
+                    precision="float32",
+                    visible=False,
                 )  # fmt: skip
             )
         self.data = data

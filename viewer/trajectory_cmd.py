@@ -1,0 +1,270 @@
+"""``multirobot trajectory {check,plan,view}``: the CLI edge of :mod:`kinematics.trajectory`
+and :mod:`kinematics.planner` (mm, degrees and seconds here; SI inside).
+
+Exit codes: 0 ok; 1 the trajectory collides or a collision cannot be excluded (a
+near-contact), or no path was found; 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from kinematics.params import MM
+
+_PLAN_HELP = "KEY=VALUE[,KEY=VALUE...] in file columns, e.g. z_mm=300,theta1_deg=45"
+
+
+def _scene(args):
+    from kinematics.config import load_scene
+
+    return load_scene(args.scene)
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scene", default=None, help="scene TOML file (default: the paper's scene)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _add_check_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--margin-mm",
+        type=float,
+        default=5.0,
+        help="target bound on any link point's motion per sample step (default 5)",
+    )
+    p.add_argument(
+        "--floor-mm", type=float, default=0.01,
+        help="refinement floor: no bisection below this motion (default 0.01)",
+    )  # fmt: skip
+    p.add_argument("--safety-mm", type=float, default=0.0,
+                   help="clearance required; less counts as a collision (default 0)")  # fmt: skip
+
+
+def report_lines(rep) -> list[str]:
+    """Plain-text summary of a :class:`kinematics.trajectory.TrajectoryReport` (mm, s)."""
+    tr, c = rep.trajectory, rep.certificate
+    out = [
+        f"trajectory {tr.name}: {len(tr.times)} waypoints, {tr.duration:.4g} s, "
+        f"{tr.interpolation} interpolation",
+        f"checked {rep.n_samples} samples in {rep.seconds:.3f} s (margin {c.margin / MM:g} mm, "
+        f"floor {c.floor / MM:g} mm, {c.rounds} refinement rounds"
+        + (f", clearance < {c.safety / MM:g} mm counts as collision)" if c.safety else ")"),
+    ]
+    fc = rep.first_collision
+    if fc is None:
+        out.append("no collision")
+    else:
+        since = "from the start" if fc.free_until is None else f"free until {fc.free_until:.7g} s"
+        out.append(f"COLLISION at t = {fc.first:.7g} s: {', '.join(fc.pairs)} ({since})")
+        for k, e in enumerate(rep.collisions, 1):
+            until = "the end" if e.free_from is None else f"{e.free_from:.7g} s"
+            out.append(
+                f"  collision {k}: t {e.first:.7g} .. {e.last:.7g} s (free again from {until}): "
+                f"{', '.join(e.all_pairs)}; deepest {e.min_clearance / MM:.3f} mm"
+            )
+    out.append(
+        f"minimum clearance {rep.min_clearance / MM:.3f} mm at t = {rep.min_time:.7g} s "
+        f"({rep.min_pair}); certified ≥ {rep.lower_bound / MM:.3f} mm over the whole motion"
+    )
+    if rep.proven_free:
+        out.append("proof: complete — no collision anywhere between the samples")
+    else:
+        why = "the motion collides" if rep.collisions else "near-contacts"
+        out.append(f"proof: incomplete ({why})")
+    if c.truncated:
+        out.append("refinement stopped at its sample / round limit: unproven intervals remain")
+    if rep.near_contacts:
+        out.append("near-contacts (refinement reached the floor without proof, plain sampling):")
+        for n in rep.near_contacts:
+            out.append(f"  t {n.t0:.7g} .. {n.t1:.7g} s: clearance {n.min_clearance / MM:.4f} mm"
+                       f" ({n.pair})")  # fmt: skip
+    if rep.limit_violations:
+        out.append("tripod limits broken:")
+        for v in rep.limit_violations:
+            out.append(f"  t {v.t0:.7g} .. {v.t1:.7g} s: {'; '.join(v.limits)}")
+            out.extend(f"    {d}" for d in v.detail)
+    else:
+        out.append("tripod limits ok")
+    return out
+
+
+def exit_code(rep) -> int:
+    """1 if a collision was found or cannot be excluded (near-contact), else 0."""
+    return 1 if rep.collisions or rep.near_contacts else 0
+
+
+def _progress(desc: str, quiet: bool):
+    from .commands import TqdmProgress
+
+    return TqdmProgress(desc, disable=quiet)
+
+
+def run_check(args) -> int:
+    from kinematics.params import ConfigError
+    from kinematics.trajectory import check_trajectory, load_trajectory
+
+    scene = _scene(args)
+    traj = load_trajectory(args.file, scene)
+    if args.margin_mm <= 0 or args.floor_mm <= 0 or args.safety_mm < 0:
+        raise ConfigError("--margin-mm, --floor-mm must be > 0 mm, --safety-mm >= 0 mm")
+    bar = _progress(f"check {traj.name}", args.quiet or args.json)
+    try:
+        rep = check_trajectory(scene, traj, margin=args.margin_mm * MM, floor=args.floor_mm * MM,
+                               safety=args.safety_mm * MM, progress=bar)  # fmt: skip
+    finally:
+        bar.close()
+    if args.json:
+        d = {"file": str(args.file), "scene": scene.name, **rep.to_dict()}
+        print(json.dumps(d, indent=2, ensure_ascii=False))  # noqa: T201
+    else:
+        print("\n".join(report_lines(rep)))  # noqa: T201
+    return exit_code(rep)
+
+
+def parse_pose(scene, base_name: str | None, items: list[str] | None, which: str):
+    """A Configuration: the named pose (default: the scene's pose) with KEY=VALUE
+    overrides in file-column units (``z_mm=300``)."""
+    from kinematics.params import ConfigError, Configuration
+    from kinematics.trajectory import COLUMNS
+
+    base = scene.pose
+    if base_name:
+        try:
+            base = scene.pose_named(base_name)
+        except KeyError as exc:
+            raise ConfigError(f"--{which}-pose: {exc.args[0]}") from None
+    q = base.as_array()
+    for item in ",".join(items or []).split(","):
+        if not item.strip():
+            continue
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        if not eq or key not in COLUMNS:
+            raise ConfigError(
+                f"--{which}: {item.strip()!r}: expected KEY=VALUE with KEY one of {list(COLUMNS)}"
+            )
+        try:
+            v = float(value)
+        except ValueError:
+            raise ConfigError(f"--{which}: {key} = {value.strip()!r} is not a number") from None
+        j, unit, _ = COLUMNS[key]
+        q[j] = v * unit
+    return Configuration.from_array(q)
+
+
+def run_plan(args) -> int:
+    from kinematics.params import ConfigError
+    from kinematics.planner import plan
+    from kinematics.trajectory import check_trajectory, load_trajectory, save_trajectory
+
+    scene = _scene(args)
+    start = parse_pose(scene, args.start_pose, args.start, "start")
+    goal = parse_pose(scene, args.goal_pose, args.goal, "goal")
+    for name in ("safety_mm", "margin_mm", "speed_mm_s"):
+        if getattr(args, name) <= 0:
+            raise ConfigError(f"--{name.replace('_', '-')} must be > 0")
+    bar = _progress("plan", args.quiet or args.json)
+    try:
+        res = plan(
+            scene, start, goal, seed=args.seed, nodes=args.nodes, max_nodes=args.max_nodes,
+            margin=args.margin_mm * MM, safety=args.safety_mm * MM,
+            speed=args.speed_mm_s * MM, progress=bar,
+            name=f"{args.start_pose or 'start'} -> {args.goal_pose or 'goal'}",
+        )  # fmt: skip
+    finally:
+        bar.close()
+    out: dict = {"scene": scene.name, "found": res is not None}
+    if res is not None:
+        comment = (
+            f"planned by multirobot trajectory plan (seed {args.seed}): {res.nodes} nodes, "
+            f"{res.edges} edges checked, clearance > {args.safety_mm:g} mm"
+        )
+        path = save_trajectory(res.trajectory, args.out, comment=comment)
+        rep = check_trajectory(scene, load_trajectory(path, scene))
+        out.update({
+            "file": str(path), "straight_line_free": res.straight_free, "nodes": res.nodes,
+            "edges_checked": res.edges, "samples": res.samples, "seconds": res.seconds,
+            "waypoints": len(res.path), "raw_waypoints": len(res.raw),
+            "length_mm": res.length / MM, "raw_length_mm": res.raw_length / MM,
+            "duration_s": res.trajectory.duration, "recheck": rep.to_dict(),
+        })  # fmt: skip
+    if args.json:
+        print(json.dumps(out, indent=2, ensure_ascii=False))  # noqa: T201
+    elif res is None:
+        print(f"no path found with up to {args.max_nodes} roadmap nodes")  # noqa: T201
+    else:
+        lines = [
+            "straight motion is free" if res.straight_free else "straight motion collides",
+            f"roadmap: {res.nodes} nodes, {res.edges} edges checked ({res.samples} samples), "
+            f"{res.seconds:.2f} s",
+            f"path: {len(res.raw)} -> {len(res.path)} waypoints after shortcutting, length "
+            f"(link-point travel bound) {res.raw_length / MM:.1f} -> {res.length / MM:.1f} mm, "
+            f"{res.trajectory.duration:.3g} s at ≤ {args.speed_mm_s:g} mm/s",
+            f"wrote {path}; re-check: " + ("proven free" if rep.proven_free else "NOT proven")
+            + f", minimum clearance {rep.min_clearance / MM:.3f} mm (certified ≥ "
+            f"{rep.lower_bound / MM:.3f} mm)",
+        ]  # fmt: skip
+        print("\n".join(lines))  # noqa: T201
+    if res is None:
+        return 1
+    return 0 if rep.proven_free and not rep.limit_violations else 1
+
+
+def run_view(args) -> int:
+    from .cell_view import CellView
+
+    view = CellView(args.scene, host=args.host, port=args.port, background_layers=not args.once)
+    try:
+        rep = view.load_trajectory(args.file)
+        if args.once:
+            view.player.seek(rep.first_collision.first if rep.first_collision else 0.0)
+            print("\n".join([f"multirobot trajectory view: {view.url}", *report_lines(rep),  # noqa: T201
+                             (view.last or view.update()).text()]))  # fmt: skip
+            return 0
+        print(f"multirobot trajectory view: open {view.url}  (Ctrl-C to stop)")  # noqa: T201
+        view.serve()
+    finally:
+        view.close()
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``trajectory`` with its actions check / plan / view."""
+    p = sub.add_parser("trajectory", help="check, plan or play trajectories of both robots")
+    acts = p.add_subparsers(dest="action", required=True)
+
+    c = acts.add_parser("check", help="certified interference check and tripod limits of a "
+                        "trajectory file (exit 1 on collision)")  # fmt: skip
+    c.add_argument("file", help="trajectory file (.toml or .csv; columns t_s, z_mm, psi_deg, ...)")
+    _add_common(c)
+    _add_check_options(c)
+    c.set_defaults(func=run_check)
+
+    pl = acts.add_parser("plan", help="collision-free path between two poses -> trajectory file")
+    pl.add_argument("--start-pose", help="start at a named pose of the scene")
+    pl.add_argument("--start", action="append", help="start values: " + _PLAN_HELP)
+    pl.add_argument("--goal-pose", help="goal: a named pose of the scene")
+    pl.add_argument("--goal", action="append", help="goal values: " + _PLAN_HELP)
+    pl.add_argument("--out", required=True, help="trajectory file to write (.toml or .csv)")
+    pl.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    pl.add_argument("--nodes", type=int, default=1000, help="initial roadmap nodes (1000)")
+    pl.add_argument("--max-nodes", type=int, default=16000, help="give up beyond (16000)")
+    pl.add_argument("--safety-mm", type=float, default=1.0, help="clearance required (1 mm)")
+    pl.add_argument("--margin-mm", type=float, default=5.0, help="edge sampling margin (5 mm)")
+    pl.add_argument("--speed-mm-s", type=float, default=200.0,
+                    help="link-point speed bound for the timing (200 mm/s)")  # fmt: skip
+    _add_common(pl)
+    pl.set_defaults(func=run_plan)
+
+    v = acts.add_parser("view", help="play a trajectory in the 3-D viewer")
+    v.add_argument("file", help="trajectory file (.toml or .csv)")
+    v.add_argument("--scene", default=None, help="scene TOML file (default: the paper's scene)")
+    v.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
+    v.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free)")
+    v.add_argument(
+        "--once", action="store_true",
+        help="load, check, go to the first collision (or t = 0), print, exit",
+    )  # fmt: skip
+    v.set_defaults(func=run_view)
