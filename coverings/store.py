@@ -31,6 +31,10 @@ log = logging.getLogger(__name__)
 
 SCHEMA = "multirobot.layer"
 SCHEMA_VERSION = 1
+#: Version of the computation (covering, lattice, mapping). Bump it whenever a change of the
+#: code changes the voxels a layer would get, so shipped files are recognised as stale: the
+#: parameter hash alone cannot see code changes.
+ALGORITHM_VERSION = 3
 FRAMES = ("frame0", "frame1", "serial")
 
 #: Every layer the tool computes: name -> (frame, scene parameter groups it depends on).
@@ -107,6 +111,7 @@ def save_layer(layer: Layer, path: str | os.PathLike, scene: Scene, **extra: Any
         "delta": layer.delta,
         "scene": scene.name,
         "params_hash": layer_hash(scene, layer.name),
+        "algorithm": ALGORITHM_VERSION,
         "counts": [layer.inner.count, layer.boundary.count],
         **layer.meta,
         **extra,
@@ -162,6 +167,11 @@ def load_layer(path: str | os.PathLike, scene: Scene | None = None) -> Layer:
             raise CoveringFileError(f"{path}: damaged {part} voxels ({exc})") from exc
     if [parts["inner"].count, parts["boundary"].count] != meta.get("counts"):
         raise CoveringFileError(f"{path}: damaged (voxel counts disagree with metadata)")
+    if meta.get("algorithm") != ALGORITHM_VERSION:
+        raise CoveringFileError(
+            f"{path}: stale — computed by covering algorithm version {meta.get('algorithm')}, "
+            f"this program is version {ALGORITHM_VERSION}; recompute it (multirobot covering)"
+        )
     if scene is not None:
         want = layer_hash(scene, name)
         if meta.get("params_hash") != want:

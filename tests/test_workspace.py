@@ -178,6 +178,16 @@ def test_store_round_trip_stale_and_damaged(tmp_path, scene):
         load_layer(tmp_path / "foreign.npz", scene)
     found, problems = load_layers(scene, tmp_path)
     assert "serial_workspace" in found and "tripod_workspace" in problems
+    # a file made by another version of the computation is stale too
+    import coverings.store as store
+
+    old = store.ALGORITHM_VERSION
+    try:
+        store.ALGORITHM_VERSION = old + 1
+        with pytest.raises(CoveringFileError, match="algorithm version"):
+            load_layer(path, scene)
+    finally:
+        store.ALGORITHM_VERSION = old
 
 
 def test_layer_figures_units():
