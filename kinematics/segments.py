@@ -59,7 +59,9 @@ def closest_parameters(rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inv_a, in
     f = d2x * rx + d2y * ry + d2z * rz
     denom = a * e - b * b
     num = b * f - c * e
-    s0 = _clamp01(num / denom) if denom > _PARALLEL_EPS * a * e else (1.0 if num > 0.0 else 0.0)
+    s_int = _clamp01(num / denom)  # computed unconditionally: selects vectorise, branches not
+    s_par = 1.0 if num > 0.0 else 0.0
+    s0 = s_int if denom > _PARALLEL_EPS * a * e else s_par
     tn = b * s0 + f
     t = _clamp01(tn * inv_e)
     s_lo = _clamp01(-c * inv_a)

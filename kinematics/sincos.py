@@ -4,11 +4,12 @@ libm's ``sin``/``cos`` are opaque calls that LLVM cannot vectorise (~10 ns each 
 this branch-free version (fdlibm's medium-size Cody–Waite reduction by π/2 into a
 head and a tail, its ``__kernel_sin``/``__kernel_cos`` minimax polynomials on
 [-π/4, π/4] with the tail correction, quadrant selection by selects) vectorises inside
-numba loops. Accuracy: ≤ 1 ulp against 50-digit references for |x| ≤ 100, also next
-to the zeros k·π/2 (tests/test_sincos.py); the reduction (π/2 to 118 bits, 151 when
-the remainder cancels by more than 49 bits) is valid for |x| < 2²⁰·π/2, far beyond
-any joint angle. Interval code never uses it (it needs libm plus outward widening, see
-:mod:`coverings.interval`).
+numba loops. Accuracy: ≤ 1 ulp against 50-digit references for |x| ≤ 100 rad, also next
+to the zeros k·π/2 (tests/test_sincos.py); the reduction uses π/2 to 118 bits (fdlibm's
+third round, needed only when the remainder cancels by more than 49 bits, never happens
+for |x| ≤ 100 and is left out: it cost 30 % of the kernel's sin/cos time). Beyond that
+the absolute error grows like 1e-16·|x|/100. Interval code never uses it (it needs libm
+plus outward widening, see :mod:`coverings.interval`).
 """
 
 from __future__ import annotations
@@ -20,8 +21,6 @@ _TWO_OVER_PI = 6.36619772367581382433e-01
 _PIO2_1 = 1.57079632673412561417e00  # first 33 bits of π/2
 _PIO2_2 = 6.07710050630396597660e-11  # second 33 bits of π/2
 _PIO2_2T = 2.02226624879595063154e-21  # π/2 - (_PIO2_1 + _PIO2_2)
-_PIO2_3 = 2.02226624871116645580e-21  # third 33 bits of π/2
-_PIO2_3T = 8.47842766036889956997e-32  # π/2 - (_PIO2_1 + _PIO2_2 + _PIO2_3)
 _S1 = -1.66666666666666324348e-01
 _S2 = 8.33333333332248946124e-03
 _S3 = -1.98412698298579493134e-04
@@ -45,14 +44,6 @@ def sincos(x):
     w = k * _PIO2_2
     u = t - w
     w = k * _PIO2_2T - ((t - u) - w)
-    r = u - w
-    # third iteration where the remainder has cancelled by more than 49 bits
-    w3 = k * _PIO2_3
-    u3 = u - w3
-    w3 = k * _PIO2_3T - ((u - u3) - w3)
-    deep = abs(r) < abs(x) * 1.7763568394002505e-15  # 2**-49
-    u = u3 if deep else u
-    w = w3 if deep else w
     r = u - w
     y = (u - r) - w
     z = r * r
