@@ -90,9 +90,8 @@ def main() -> None:
 
     import dataclasses
 
-    from coverings.paving import pave
     from coverings.tripod_constraints import TripodConstraints
-    from coverings.workspace import covering_box, tripod_workspace
+    from coverings.workspace import cover_tripod, covering_box, tripod_workspace
     from kinematics.config import load_scene
     from kinematics.params import MM
     from kinematics.tripod import legs_and_jacobian
@@ -104,39 +103,48 @@ def main() -> None:
     lo, hi, scale = covering_box(scene)
     s = scene.covering.angle_scale
     delta = scene.covering.delta
-    legs_only = TripodConstraints(tp, det_sign=0, joint_angles=False)
-    # warm-up (compile) at a coarse δ
-    pave(legs_only.classifier(), lo, hi, scale=scale, delta=0.1)
-    full = TripodConstraints(tp, det_sign=tp.det_sign, joint_angles=True)
-    pave(full.classifier(), lo, hi, scale=scale, delta=0.1)
-
-    def timed(cons):
-        t = time.perf_counter()
-        p = pave(cons.classifier(), lo, hi, scale=scale, delta=delta, initial_splits=(4, 4, 4))
-        return p, time.perf_counter() - t
-
-    p_legs, t_legs = timed(legs_only)
-    p_full, t_full = timed(full)
-    tripod_workspace(dataclasses.replace(scene, covering=dataclasses.replace(
-        scene.covering, delta=0.1)), area=False, check_links=False)  # fmt: skip
+    variants = {
+        "legs only, natural": TripodConstraints(tp, det_sign=0, joint_angles=False, centred=()),
+        "legs only, centred": TripodConstraints(tp, det_sign=0, joint_angles=False),
+        "all, natural": TripodConstraints(tp, det_sign=tp.det_sign, centred=()),
+        "all, centred (default)": TripodConstraints(tp, det_sign=tp.det_sign),
+    }
+    coarse = dataclasses.replace(scene, covering=dataclasses.replace(scene.covering, delta=0.1))
+    for cons in variants.values():  # compile
+        cover_tripod(coarse, cons)
+    results = {}
+    for name, cons in variants.items():
+        best = math.inf
+        for _ in range(2 if args.quick else 3):
+            t = time.perf_counter()
+            p = cover_tripod(scene, cons)
+            best = min(best, time.perf_counter() - t)
+        results[name] = (p, best)
+    tripod_workspace(coarse, area=False, check_links=False)
     t = time.perf_counter()
     ws = tripod_workspace(scene, area=False, check_links=False)
     t_ws = time.perf_counter() - t
+    t = time.perf_counter()
+    ws_full = tripod_workspace(scene)
+    t_full = time.perf_counter() - t
     print(f"tripod covering at δ = {dmm:g} mm, angles scaled by {s / MM:g} mm/rad, box "
           f"z∈[{lo[0] / MM:g},{hi[0] / MM:g}] mm, ψ,θ∈[{math.degrees(lo[1]):g},"
-          f"{math.degrees(hi[1]):g}]°")  # fmt: skip
-    print(
-        f"  ours, legs only:        {t_legs:8.3f} s  {p_legs.n_inner:8d} inner "
-        f"{p_legs.n_boundary:8d} boundary  {p_legs.evaluations:9d} box evaluations"
-    )
-    print(
-        f"  ours, all constraints:  {t_full:8.3f} s  {p_full.n_inner:8d} inner "
-        f"{p_full.n_boundary:8d} boundary  {p_full.evaluations:9d} box evaluations"
-    )
+          f"{math.degrees(hi[1]):g}]° (best of repeats)")  # fmt: skip
+    for name, (p, dt) in results.items():
+        print(
+            f"  ours, {name:<24} {dt:8.3f} s {p.n_inner:8d} inner {p.n_boundary:8d} "
+            f"boundary {p.evaluations:9d} box evaluations"
+        )
     print(
         f"  ours, workspace (covering + O' voxels certain/possible, no links): {t_ws:.3f} s "
         f"({ws.inner.count} / {ws.inner.count + ws.boundary.count} voxels)"
     )
+    print(
+        f"  ours, everything (+ link checks at nodes + technological area): {t_full:.3f} s "
+        f"({ws_full.stats['nodes']} nodes)"
+    )
+    p_legs, t_legs = results["legs only, natural"]
+    p_cent, t_cent = results["legs only, centred"]
     if args.no_codac:
         return
     rng = np.random.default_rng(0)
@@ -155,16 +163,20 @@ def main() -> None:
     ours_legs = legs_and_jacobian(samples, tp.platform_radius, tp.base_radius)[0]
     err = float(np.abs(np.array(res["samples"]) - ours_legs).max())
     print(
-        f"  codac sivia, legs only: {res['seconds']:8.3f} s  {res['inner']:8d} inner "
+        f"  codac sivia, legs only:        {res['seconds']:8.3f} s {res['inner']:8d} inner "
         f"{res['boundary']:8d} boundary   (formula agreement at 20 points: {err:.1e} m)"
     )
-    print(f"  ratio codac / ours (legs only, equal δ): {res['seconds'] / t_legs:.1f}x")
-    vol_scale = s * s
     print(
-        f"  boundary volume (m·m²-scaled): ours {p_legs.volume('boundary') * vol_scale:.5f}, "
-        f"codac {res['boundary_volume']:.5f}; inner: ours "
-        f"{p_legs.volume('inner') * vol_scale:.5f}, codac {res['inner_volume']:.5f}"
+        f"  ratio codac / ours, legs only, equal δ: natural {res['seconds'] / t_legs:.0f}x, "
+        f"centred {res['seconds'] / t_cent:.0f}x"
     )
+    vol_scale = s * s
+    for name, p in (("natural", p_legs), ("centred", p_cent)):
+        print(
+            f"  volumes (z·ψ·θ scaled to m³), {name}: inner {p.volume('inner') * vol_scale:.5f}"
+            f" boundary {p.volume('boundary') * vol_scale:.5f}; codac inner "
+            f"{res['inner_volume']:.5f} boundary {res['boundary_volume']:.5f}"
+        )
 
 
 if __name__ == "__main__":
