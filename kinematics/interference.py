@@ -393,14 +393,19 @@ class BatchResult:
 
     def colliding_pairs(self, i: int) -> list[int]:
         """Pair indices colliding in configuration i."""
-        out = []
-        for w, word in enumerate(self.mask[i]):
-            word = int(word)
-            while word:
-                b = (word & -word).bit_length() - 1
-                out.append(w * 64 + b)
-                word &= word - 1
-        return out
+        return mask_bits(self.mask[i])
+
+
+def mask_bits(words) -> list[int]:
+    """Indices of the set bits of a pair mask (words of 64 bits, bit p of word p // 64)."""
+    out = []
+    for w, word in enumerate(words):
+        word = int(word)
+        while word:
+            b = (word & -word).bit_length() - 1
+            out.append(w * 64 + b)
+            word &= word - 1
+    return out
 
 
 def check_batch(model: M.CellModel, q, *, threads: int | None = None) -> BatchResult:

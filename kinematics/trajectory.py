@@ -51,7 +51,7 @@ import numpy as np
 from numba import njit, prange
 
 from .config import _POSE_KEYS
-from .interference import check_batch
+from .interference import check_batch, mask_bits
 from .model import SERIAL_LINKS, TRIPOD_LINKS, CellModel
 from .params import N_Q, Q_FIELDS, ConfigError, Configuration, Scene
 from .tripod import point_speed_bounds
@@ -746,7 +746,7 @@ class Certificate:
 
     def pairs_at(self, i: int) -> list[int]:
         """Global indices of the pairs colliding at sample i."""
-        return _bits(self.mask[i])
+        return mask_bits(self.mask[i])
 
 
 _G_PROVEN, _G_COLLIDING, _G_FREE, _G_BOUNDARY, _G_NONE = 0, 3, 4, 5, -1
@@ -1206,7 +1206,7 @@ def check_trajectory(
                         # within the safety distance but not touching: the closest pair
                         pairs=tuple(names[p] for p in cert.pairs_at(int(hits[0])))
                         or (names[cert.pair[hits[0]]],),
-                        all_pairs=tuple(names[p] for p in _bits(every))
+                        all_pairs=tuple(names[p] for p in mask_bits(every))
                         or (names[cert.pair[hits[0]]],),
                         min_clearance=float(cert.clearance[k]),
                     )
@@ -1228,17 +1228,6 @@ def check_trajectory(
         limit_violations=tuple(limits),
         seconds=time.perf_counter() - t0,
     )
-
-
-def _bits(words) -> list[int]:
-    out = []
-    for w, word in enumerate(words):
-        word = int(word)
-        while word:
-            b = (word & -word).bit_length() - 1
-            out.append(w * 64 + b)
-            word &= word - 1
-    return out
 
 
 def _limit_intervals(

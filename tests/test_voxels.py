@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -538,23 +537,18 @@ def test_load_refuses_pickle(tmp_path):
         VoxelSet.load(tmp_path / "p.npz")
 
 
-# ---------------------------------------------------------------------------- speed
+# ---------------------------------------------------------------------------- large sets
 
 
 @pytest.mark.slow
-def test_speed_from_points_and_union():
+def test_large_from_points_and_union():
+    """10^7 points and 10^6-voxel unions (sizes, not times: speed is measured in bench/)."""
     rng = np.random.default_rng(0)
     p = rng.normal(size=(10**7, 3)) * 0.3
-    VoxelSet.from_points(p[:10], 0.005)  # compile outside the timing
-    t = time.perf_counter()
     v = VoxelSet.from_points(p, 0.005)
-    dt = time.perf_counter() - t
     assert v.count > 6e6
-    assert dt < 3.0, f"from_points(1e7) took {dt:.2f} s"
+    assert v.contains(p[::1000]).all()
     a = VoxelSet.from_indices(rng.integers(-100, 100, (10**6, 3)), 0.01)
     b = VoxelSet.from_indices(rng.integers(-100, 100, (10**6, 3)), 0.01)
-    t = time.perf_counter()
     u = a | b
-    dt = time.perf_counter() - t
     assert u.count == len(np.unique(np.concatenate([a.to_indices(), b.to_indices()]), axis=0))
-    assert dt < 1.0, f"union of 1e6-voxel sets took {dt:.2f} s"
