@@ -673,7 +673,7 @@ for _fn, _kernels in (
 ):
     _register_binary(_fn, *_kernels)
 
-for _fn, _kernel in (
+for _fn, _kernel in (  # type: ignore[assignment]
     (operator.neg, _neg),
     (operator.pos, _pos),
     (abs, _abs),

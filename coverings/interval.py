@@ -840,7 +840,7 @@ for _fn, _kernel in (
 ):
     _register_binary(_fn, _kernel)
 
-for _fn, _kernel in (
+for _fn, _kernel in (  # type: ignore[assignment]
     (operator.neg, _neg),
     (operator.pos, _pos),
     (abs, _abs),

@@ -124,7 +124,7 @@ def save_layer(layer: Layer, path: str | os.PathLike, scene: Scene, **extra: Any
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
     with open(tmp, "wb") as fh:
-        np.savez_compressed(fh, meta=np.array(json.dumps(meta, allow_nan=False)), **arrays)
+        np.savez_compressed(fh, meta=np.array(json.dumps(meta, allow_nan=False)), **arrays)  # type: ignore[arg-type]
     os.replace(tmp, path)  # never leave a half-written file under the real name
     log.info("wrote %s (%d inner, %d boundary voxels)", path, *meta["counts"])
 
@@ -162,7 +162,7 @@ def load_layer(path: str | os.PathLike, scene: Scene | None = None) -> Layer:
     for part in ("inner", "boundary"):
         try:
             arrs = [data[f"{part}_{k}"] for k in _KEYS]
-            parts[part] = VoxelSet.from_arrays(*arrs, meta["delta"], frame=meta["frame"])
+            parts[part] = VoxelSet.from_arrays(*arrs, meta["delta"], frame=meta["frame"])  # type: ignore[misc]
         except (KeyError, ValueError, TypeError) as exc:
             raise CoveringFileError(f"{path}: damaged {part} voxels ({exc})") from exc
     if [parts["inner"].count, parts["boundary"].count] != meta.get("counts"):

@@ -704,6 +704,14 @@ class VoxelSet:
     """
 
     __slots__ = ("_xs", "_x_ptr", "_ys", "_y_ptr", "_runs", "_delta", "_frame", "_count")
+    _xs: np.ndarray
+    _x_ptr: np.ndarray
+    _ys: np.ndarray
+    _y_ptr: np.ndarray
+    _runs: np.ndarray
+    _delta: float
+    _frame: str | None
+    _count: int
 
     # construction ------------------------------------------------------------------------------
 
@@ -757,7 +765,7 @@ class VoxelSet:
     @classmethod
     def _from_keys(cls, keys: np.ndarray, delta: float, frame: str | None) -> VoxelSet:
         keys = _sort_keys(keys)
-        return cls._raw(*_kernel_build_from_sorted_keys(keys), delta, frame)
+        return cls._raw(*_kernel_build_from_sorted_keys(keys), delta, frame)  # type: ignore[call-arg]
 
     @classmethod
     def from_points(cls, points: Any, delta: float, *, frame: str | None = None) -> VoxelSet:
@@ -821,7 +829,7 @@ class VoxelSet:
                 f"dense grid spans indices {org.tolist()}..{top.tolist()}, outside "
                 f"[{INDEX_MIN}, {INDEX_MAX}]"
             )
-        return cls._raw(*_kernel_from_dense(m, org), delta, frame)
+        return cls._raw(*_kernel_from_dense(m, org), delta, frame)  # type: ignore[call-arg]
 
     @classmethod
     def from_arrays(
@@ -850,7 +858,7 @@ class VoxelSet:
         if code:
             msg = _VALIDATION_MESSAGES[code].format(pos=pos, lo=INDEX_MIN, hi=INDEX_MAX)
             raise ValueError(f"invalid voxel set arrays: {msg}")
-        return cls._raw(*arrs, delta, frame)
+        return cls._raw(*arrs, delta, frame)  # type: ignore[arg-type,call-arg]
 
     # accessors ---------------------------------------------------------------------------------
 
@@ -1223,8 +1231,9 @@ class VoxelSet:
         """
         arrays, meta = _read_npz(path)
         try:
+            xs, x_ptr, ys, y_ptr, runs = (arrays[k] for k in _ARRAY_KEYS)
             vox = cls.from_arrays(
-                *(arrays[k] for k in _ARRAY_KEYS), meta["delta"], frame=meta.get("frame")
+                xs, x_ptr, ys, y_ptr, runs, meta["delta"], frame=meta.get("frame")
             )
         except ValueError as exc:
             raise ValueError(f"voxel file {os.fspath(path)!r}: {exc}") from exc

@@ -422,7 +422,7 @@ def check_batch(model: M.CellModel, q, *, threads: int | None = None) -> BatchRe
     min_pair = np.empty(n, dtype=np.int32)
     old = numba.get_num_threads()
     if threads is not None:
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
     try:
         _check_kernel(
             q, model.geom, model.radii, model.pairs, model.pair_kind, model.pair_class,
