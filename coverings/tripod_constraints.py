@@ -29,12 +29,13 @@ from numba import njit, prange
 
 from kinematics.params import TripodParams
 from kinematics.tripod import (
+    alpha_sincos,
     det3,
-    jacobian_rows,
+    jacobian_rows_from_sincos,
     joint_angle_cosines,
     leg_length,
     platform_centre,
-    platform_rotation,
+    rotation_from_sincos,
 )
 
 from .centred import cosine_enclosures, det_enclosure, leg_enclosures
@@ -146,7 +147,12 @@ def classify_box(z, psi, theta, p, todo):
     cbmax = p[P_CBMAX]
     small = width(psi) <= p[P_CENTRED] and width(theta) <= p[P_CENTRED] and width(psi) > 0.0
     groups = np.int64(p[P_CENTRED_GROUPS]) if small else 0
-    m = platform_rotation(psi, theta)
+    sp = math.sin(psi)
+    cp = math.cos(psi)
+    st = math.sin(theta)
+    ct = math.cos(theta)
+    sa, ca = alpha_sincos(sp, cp, st, ct)
+    m = rotation_from_sincos(sp, cp, st, ct, sa, ca)
     o = platform_centre(m, z, r)
     undecided = 0
     for i in range(3):
@@ -172,7 +178,7 @@ def classify_box(z, psi, theta, p, todo):
                         undecided |= bit
     sign = p[P_SIGN]
     if sign != 0.0 and todo & BIT_DET:
-        d = det3(jacobian_rows(psi, theta, z, r, R)) * sign
+        d = det3(jacobian_rows_from_sincos(sp, cp, st, ct, z, r, R)) * sign
         if upper(d) <= 0.0:
             return OUTSIDE, BIT_DET
         if not lower(d) > p[P_DET_MARGIN]:

@@ -162,10 +162,14 @@ def jacobian_rows(psi, theta, z, r, R):
     (z, θ, ψ) the home pose has det J < 0, as the paper states. We use that order, so the
     paper's choice "det J < 0" keeps the branch containing the home pose.
     """
-    sp = math.sin(psi)
-    cp = math.cos(psi)
-    st = math.sin(theta)
-    ct = math.cos(theta)
+    return jacobian_rows_from_sincos(
+        math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta), z, r, R
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def jacobian_rows_from_sincos(sp, cp, st, ct, z, r, R):
+    """:func:`jacobian_rows` from sin/cos of ψ and θ (callers that already have them)."""
     sa, ca = alpha_sincos(sp, cp, st, ct)
     da = alpha_derivatives(sp, cp, st, ct)
     ap = da[0]
@@ -230,24 +234,39 @@ def det3(k):
 
 
 @njit(cache=True, error_model="numpy")
+def platform_vector(m, x, y):
+    """M·(x, y, 0): a vector of the platform plane (frame 2) expressed in frame 1."""
+    return (m[0] * x + m[1] * y, m[3] * x + m[4] * y, m[6] * x + m[7] * y)
+
+
+@njit(cache=True, error_model="numpy")
 def joint_angle_cosines(m, o, r, R, i):
     """cos β_i^(1..3), eqs (29)-(32): angles at E_i between the leg E_i→D_i and
     E_i→E_{i+1}, E_i→O, E_i→E_{i+2}.
 
     Typos fixed: the printed denominators are √3·R·l_i and R·l_i; the platform edge
-    |E_iE_j| is √3·r and |E_iO| is r, so they are √3·r·l_i and r·l_i.
+    |E_iE_j| is √3·r and |E_iO| is r, so they are √3·r·l_i and r·l_i. The platform vectors
+    E_i→E_j = M·(e_j - e_i) and E_i→O = -M·e_i are formed in frame 2 first (same values,
+    fewer operations, and no cancellation of O in interval arithmetic).
     """
     e = platform_joint(m, o, r, i)
     d = base_joint(R, i)
-    ej = platform_joint(m, o, r, (i + 1) % 3)
-    ek = platform_joint(m, o, r, (i + 2) % 3)
+    j = (i + 1) % 3
+    k = (i + 2) % 3
     ux = d[0] - e[0]
     uy = d[1] - e[1]
     uz = d[2] - e[2]
     li = math.sqrt(ux**2 + uy**2 + uz**2)
-    c1 = (ux * (ej[0] - e[0]) + uy * (ej[1] - e[1]) + uz * (ej[2] - e[2])) / (li * (SQRT3 * r))
-    c2 = (ux * (o[0] - e[0]) + uy * (o[1] - e[1]) + uz * (o[2] - e[2])) / (li * r)
-    c3 = (ux * (ek[0] - e[0]) + uy * (ek[1] - e[1]) + uz * (ek[2] - e[2])) / (li * (SQRT3 * r))
+    a = platform_vector(
+        m, r * (LEG_DIRS[j][0] - LEG_DIRS[i][0]), r * (LEG_DIRS[j][1] - LEG_DIRS[i][1])
+    )
+    b = platform_vector(m, -r * LEG_DIRS[i][0], -r * LEG_DIRS[i][1])
+    c = platform_vector(
+        m, r * (LEG_DIRS[k][0] - LEG_DIRS[i][0]), r * (LEG_DIRS[k][1] - LEG_DIRS[i][1])
+    )
+    c1 = (ux * a[0] + uy * a[1] + uz * a[2]) / (li * (SQRT3 * r))
+    c2 = (ux * b[0] + uy * b[1] + uz * b[2]) / (li * r)
+    c3 = (ux * c[0] + uy * c[1] + uz * c[2]) / (li * (SQRT3 * r))
     return (c1, c2, c3)
 
 
