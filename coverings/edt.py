@@ -50,52 +50,29 @@ def _edt_1d(f, n, d, v, z):
 
 
 @njit(cache=True, parallel=True)
-def _edt_axis(g, axis):
-    """Apply the 1-D transform along ``axis`` of the 3-D float64 array g (in place)."""
+def _edt_last_axis(g):
+    """Apply the 1-D transform along the last axis of the C-contiguous 3-D array g (in
+    place), in parallel over the first axis."""
     nx, ny, nz = g.shape
-    if axis == 0:
-        for j in prange(ny):
-            f = np.empty(nx)
-            d = np.empty(nx)
-            v = np.empty(nx, dtype=np.int64)
-            z = np.empty(nx + 1)
+    for i in prange(nx):
+        f = np.empty(nz)
+        d = np.empty(nz)
+        v = np.empty(nz, dtype=np.int64)
+        z = np.empty(nz + 1)
+        for j in range(ny):
             for k in range(nz):
-                for i in range(nx):
-                    f[i] = g[i, j, k]
-                _edt_1d(f, nx, d, v, z)
-                for i in range(nx):
-                    g[i, j, k] = d[i]
-    elif axis == 1:
-        for i in prange(nx):
-            f = np.empty(ny)
-            d = np.empty(ny)
-            v = np.empty(ny, dtype=np.int64)
-            z = np.empty(ny + 1)
+                f[k] = g[i, j, k]
+            _edt_1d(f, nz, d, v, z)
             for k in range(nz):
-                for j in range(ny):
-                    f[j] = g[i, j, k]
-                _edt_1d(f, ny, d, v, z)
-                for j in range(ny):
-                    g[i, j, k] = d[j]
-    else:
-        for i in prange(nx):
-            f = np.empty(nz)
-            d = np.empty(nz)
-            v = np.empty(nz, dtype=np.int64)
-            z = np.empty(nz + 1)
-            for j in range(ny):
-                for k in range(nz):
-                    f[k] = g[i, j, k]
-                _edt_1d(f, nz, d, v, z)
-                for k in range(nz):
-                    g[i, j, k] = d[k]
+                g[i, j, k] = d[k]
 
 
 def squared_edt(mask: np.ndarray) -> np.ndarray:
     """(nx, ny, nz) float64 squared distances (voxel units) from every cell of ``mask``'s grid
     to the nearest True cell; INF (1e30) everywhere if the mask is empty."""
-    g = np.where(np.asarray(mask, dtype=bool), 0.0, INF)
-    g = np.ascontiguousarray(g)
-    for axis in range(3):
-        _edt_axis(g, axis)
-    return g
+    g = np.ascontiguousarray(np.where(np.asarray(mask, dtype=bool), 0.0, INF))
+    for axis in range(3):  # one pass per axis, each along a contiguous last axis
+        h = np.ascontiguousarray(np.moveaxis(g, axis, 2))
+        _edt_last_axis(h)
+        g = np.moveaxis(h, 2, axis)
+    return np.ascontiguousarray(g)

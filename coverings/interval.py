@@ -440,12 +440,6 @@ def _widen_hi(v, n_ulp):
 
 
 @njit(cache=True)
-def _widen(x, n_ulp):
-    """Interval ``x`` widened by ``n_ulp`` float64 steps on each side."""
-    return Interval(_widen_lo(x.lo, n_ulp), _widen_hi(x.hi, n_ulp))
-
-
-@njit(cache=True)
 def _bad(x):
     return math.isnan(x.lo) or math.isnan(x.hi)
 

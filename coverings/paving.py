@@ -23,7 +23,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
@@ -56,7 +56,6 @@ class Paving:
     levels: int
     seconds: float
     names: tuple[str, ...] = ()
-    stats: dict = field(default_factory=dict)
 
     @property
     def n_inner(self) -> int:

@@ -54,7 +54,7 @@ from kinematics.tripod import (
 
 from .interval import Interval, lower, upper
 from .paving import Paving, pave
-from .tripod_constraints import TripodConstraints, point_feasible
+from .tripod_constraints import CONSTRAINT_NAMES, TripodConstraints, point_feasible
 from .voxels import VoxelSet
 
 log = logging.getLogger(__name__)
@@ -338,6 +338,12 @@ def tripod_workspace(
     stats["inner_boxes"] = paving.n_inner
     stats["boundary_boxes"] = paving.n_boundary
     stats["box_evaluations"] = paving.evaluations
+    # which constraint left the boundary boxes undecided (a box may count for several)
+    stats["boundary_undecided"] = {
+        name: int(((paving.boundary_flags >> bit) & 1).sum())
+        for bit, name in enumerate(CONSTRAINT_NAMES)
+        if ((paving.boundary_flags >> bit) & 1).any()
+    }
     lo0, hi0, _ = covering_box(scene)
     step = node_steps(scene, oversample)
     r, R, h = tp.platform_radius, tp.base_radius, tp.tool_offset

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from coverings.placement import load_map, save_map
-from kinematics.config import load_scene
 from kinematics.params import DEG, MM
 from viewer.cell_view import CellView
 from viewer.placement_view import COLORS, PlacementMapView
@@ -68,10 +67,7 @@ def test_compute_map_from_shipped_layers(view):
     pm.compute_map()
     assert pm.data is not None, pm.status.content
     assert len(pm.clouds) == len(pm.data["lam"]) == 4
-    # the placement of Fig. 13c intersects: the map agrees near it
-    sc = load_scene()
     ver = pm.data["verdict"]
     assert (ver == 0).any() and (ver == 2).any()
     assert pm.toggle.value and sum(c.visible for c in pm.clouds) == 1
     assert math.isclose(pm.data["meta"]["threshold"], 0.03 + math.sqrt(2) * 5 * MM)
-    del sc

@@ -102,6 +102,13 @@ def test_technological_area_contains_link_points(scene, ws):
     assert area.contains(D).all()
 
 
+def test_boundary_constraints_are_counted(ws):
+    counts = ws.stats["boundary_undecided"]
+    assert counts and all(v > 0 for v in counts.values())
+    assert max(counts.values()) <= ws.paving.n_boundary
+    assert "det J sign" in counts  # the paper scene keeps det J < 0
+
+
 def test_link_intersections_are_reported_apart(scene, ws):
     # low platform poses hit the turntable: the nodes are kept apart from the workspace
     assert ws.stats["nodes_with_link_intersections"] > 0

@@ -205,7 +205,6 @@ def _placement(sub: argparse._SubParsersAction) -> None:
 
     def run(args):
         import json
-        import math
         from pathlib import Path
 
         import numpy as np
@@ -320,7 +319,6 @@ def _placement(sub: argparse._SubParsersAction) -> None:
             for o in out.get("tripod_obstacles", []):
                 lines.append(f"  tripod area to {o['obstacle']}: {o['distance_mm']:.1f} mm")
             print("\n".join(lines))  # noqa: T201
-        del math
         return 0 if all(v == "safe" for v in verdicts) else 1
 
     p.set_defaults(func=run)
