@@ -15,16 +15,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import subprocess
 import sys
 import time
 
-# this file is named like the package it measures: keep ``import coverings`` off bench/
-if sys.path and os.path.abspath(sys.path[0]) == os.path.dirname(os.path.abspath(__file__)):
-    sys.path.pop(0)
-
-import numpy as np  # noqa: E402
+import _offpath  # noqa: F401  (first: bench/ must not shadow the packages)
+import numpy as np
 
 ANGLE = "psi_s", "theta_s"
 

@@ -28,6 +28,7 @@ import os
 import platform
 import time
 
+import _offpath  # noqa: F401  (first: bench/ must not shadow the packages)
 import numpy as np
 
 PAPER_RATE = 1e6  # positions/s, paper Section 8

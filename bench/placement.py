@@ -12,6 +12,7 @@ import math
 import statistics
 import time
 
+import _offpath  # noqa: F401  (first: bench/ must not shadow the packages)
 import numpy as np
 from numba import njit, prange
 

@@ -27,6 +27,7 @@ import platform
 import time
 from pathlib import Path
 
+import _offpath  # noqa: F401  (first: bench/ must not shadow the packages)
 import numba
 import numpy as np
 

@@ -12,18 +12,13 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
-import sys
 import time
 
-# this file is named like the package it measures: keep ``import viewer`` off bench/
-if sys.path and os.path.abspath(sys.path[0]) == os.path.dirname(os.path.abspath(__file__)):
-    sys.path.pop(0)
+import _offpath  # noqa: F401  (first: bench/ must not shadow the packages)
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from kinematics.params import from_edge_units  # noqa: E402
-from viewer.cell_view import CellView  # noqa: E402
+from kinematics.params import from_edge_units
+from viewer.cell_view import CellView
 
 BUDGET_MS = 10.0
 

@@ -6,11 +6,16 @@ capsules touch or overlap), the set of colliding pairs (bit mask), the minimum c
 (segment distance minus the two radii; negative = penetration depth along the closest
 points) and the pair that attains it.
 
-Exactness with pruning: a pair is skipped only when a lower bound of its clearance (from
-the bounding spheres of the two segments, or the midpoint-to-box distance) proves it can
-neither collide nor be the minimum; otherwise its exact distance is computed
-(:mod:`kinematics.segments`). The pair with the smallest bound is evaluated first, which
-makes the second pass prune almost everything.
+Exactness with pruning: every capsule pair is computed exactly (:mod:`kinematics.segments`;
+on random configurations a bound costs about as much as the exact vectorised distance).
+A box pair (a link against the turntable or an obstacle) is skipped for a chunk of
+configurations only when the gap between the link's bounding box and the box proves, in
+every configuration of the chunk, that it can neither collide nor be the minimum.
+
+Floating point: the batched kernel lets LLVM fuse a·b + c into one FMA (numba's
+``fastmath={"contract"}``, no other fast-math flag): that changes results by an ulp, never
+their meaning; the one-configuration kernels (closest points) are not fused. Links of
+constant length (everything but the legs) use their squared length from the parameters.
 
 Everything is computed in the tripod's frame 1, where the turntable is axis-aligned: the
 four serial points are moved into it (cheaper than moving the eight tripod points out);
@@ -32,7 +37,6 @@ from .params import N_Q, Q_FIELDS
 from .segments import (
     closest_parameters,
     inverse_or_zero,
-    point_box_distance,
     segment_box,
     segment_segment,
 )
@@ -73,6 +77,22 @@ def _pair_exact(p, pairs, kind, ends, pts1, pts0, radii, g, obst):
     hi = (obst[j, 3], obst[j, 4], obst[j, 5])
     d, s = segment_box(_pt(pts0, ends[a, 0]), _pt(pts0, ends[a, 1]), lo, hi)
     return d - radii[a], s, 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _gap(a, b, lo, hi):
+    """Gap between the interval spanned by a, b and [lo, hi] (0 if they overlap)."""
+    return max(max(lo - max(a, b), min(a, b) - hi), 0.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _segment_box_gap(x0, y0, z0, x1, y1, z1, lo, hi):
+    """Squared distance between the bounding box of a segment and the box [lo, hi]: a
+    lower bound of the squared segment–box distance."""
+    gx = _gap(x0, x1, lo[0], hi[0])
+    gy = _gap(y0, y1, lo[1], hi[1])
+    gz = _gap(z0, z1, lo[2], hi[2])
+    return gx * gx + gy * gy + gz * gz
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -152,22 +172,25 @@ def _chunk_points(q, i0, m, g, sc, P, P0, need0):
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def _check_kernel(
-    q, g, radii, pairs, kind, pclass, class_rsum, ends, obst, collide, mask, clearance, min_pair
-):
-    """Batched check: blocks of chunks in parallel (numba prange), see :func:`_check_block`."""
+    q, g, radii, pairs, kind, pclass, class_rsum, ends, len2, obst, collide, mask, clearance,
+    min_pair, nonfinite,
+):  # fmt: skip
+    """Batched check: blocks of chunks in parallel (numba prange), see :func:`_check_block`.
+    nonfinite (n_chunks,) receives, per chunk, how many of its values are NaN or ±inf."""
     n_chunks = (q.shape[0] + _CHUNK - 1) // _CHUNK
     n_blocks = min(n_chunks, _BLOCKS)
     for blk in prange(n_blocks):
         _check_block(
             q, (n_chunks * blk) // n_blocks, (n_chunks * (blk + 1)) // n_blocks, g, radii, pairs,
-            kind, pclass, class_rsum, ends, obst, collide, mask, clearance, min_pair,
+            kind, pclass, class_rsum, ends, len2, obst, collide, mask, clearance, min_pair,
+            nonfinite,
         )  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _check_block(
-    q, c0, c1, g, radii, pairs, kind, pclass, class_rsum, ends, obst, collide, mask, clearance,
-    min_pair,
+    q, c0, c1, g, radii, pairs, kind, pclass, class_rsum, ends, len2, obst, collide, mask,
+    clearance, min_pair, nonfinite,
 ):  # fmt: skip
     """Chunks c0..c1-1 of _CHUNK configurations. Every stage is a loop over a full chunk
     that LLVM vectorises: sin/cos, joint points, link vectors, each capsule pair exactly
@@ -197,6 +220,9 @@ def _check_block(
     bestp = np.empty(_CHUNK, dtype=np.int32)
     msk = np.empty((words, _CHUNK), dtype=np.uint64)
     qb = np.empty((_CHUNK, q.shape[1]))
+    for L in range(n_links):  # links of constant length (len2 not NaN)
+        A[L, :] = len2[L]
+        IA[L, :] = inverse_or_zero(len2[L])
     for c in range(c0, c1):
         i0 = c * _CHUNK
         m = min(_CHUNK, n - i0)
@@ -206,6 +232,11 @@ def _check_block(
             for i in range(_CHUNK):
                 qb[i, :] = q[i0 + min(i, m - 1), :]
             src = qb
+        flat = src.reshape(_CHUNK * N_Q)
+        bad = 0
+        for k in range(_CHUNK * N_Q):
+            bad += 0 if flat[k] - flat[k] == 0.0 else 1  # NaN or ±inf
+        nonfinite[c] = bad
         bd2[:, :] = np.inf
         bp2[:, :] = -1
         msk[:, :] = 0
@@ -214,13 +245,13 @@ def _check_block(
             e0 = ends[L, 0]
             e1 = ends[L, 1]
             for i in range(_CHUNK):
-                dx = P[e1, 0, i] - P[e0, 0, i]
-                dy = P[e1, 1, i] - P[e0, 1, i]
-                dz = P[e1, 2, i] - P[e0, 2, i]
-                D[L, 0, i] = dx
-                D[L, 1, i] = dy
-                D[L, 2, i] = dz
-                aa = dx * dx + dy * dy + dz * dz
+                D[L, 0, i] = P[e1, 0, i] - P[e0, 0, i]
+                D[L, 1, i] = P[e1, 1, i] - P[e0, 1, i]
+                D[L, 2, i] = P[e1, 2, i] - P[e0, 2, i]
+            if len2[L] == len2[L]:
+                continue  # constant length: A, IA filled once
+            for i in range(_CHUNK):
+                aa = D[L, 0, i] * D[L, 0, i] + D[L, 1, i] * D[L, 1, i] + D[L, 2, i] * D[L, 2, i]
                 A[L, i] = aa
                 IA[L, i] = inverse_or_zero(aa)
         # capsule pairs: exact squared distances
@@ -268,7 +299,7 @@ def _check_block(
                 better = cl < best[i]
                 best[i] = cl if better else best[i]
                 bestp[i] = bp2[k, i] if better else bestp[i]
-        # box pairs: prune the whole chunk from a midpoint bound, else exact
+        # box pairs: prune the whole chunk from a bounding-box bound, else exact
         for p in range(n_pairs):
             kd = kind[p]
             if kd == M.KIND_CAPSULE:
@@ -288,13 +319,12 @@ def _check_block(
                 Q = P0
             needed = 0
             for i in range(_CHUNK):
-                mid = (
-                    0.5 * (Q[e0, 0, i] + Q[e1, 0, i]),
-                    0.5 * (Q[e0, 1, i] + Q[e1, 1, i]),
-                    0.5 * (Q[e0, 2, i] + Q[e1, 2, i]),
-                )
-                lbd = point_box_distance(mid, lo, hi) - 0.5 * math.sqrt(A[la, i]) - ra
-                needed += 1 if lbd <= max(best[i], 0.0) else 0
+                lbd = _segment_box_gap(
+                    Q[e0, 0, i], Q[e0, 1, i], Q[e0, 2, i], Q[e1, 0, i], Q[e1, 1, i], Q[e1, 2, i],
+                    lo, hi,
+                )  # fmt: skip
+                lim = max(best[i], 0.0) + ra
+                needed += 1 if lbd <= lim * lim else 0
             if needed == 0:
                 continue
             w = p >> 6
@@ -366,20 +396,30 @@ def _detail_kernel(q, g, radii, pairs, kind, ends, obst, clear, closest):
                     closest[i, p, 1, j] = min(max(x, obst[jj, j]), obst[jj, 3 + j])
 
 
-def validate_configurations(q) -> np.ndarray:
-    """(N, 10) contiguous float64 copy/view of q; raises ValueError naming the bad field."""
+def _as_configurations(q) -> np.ndarray:
+    """(N, 10) contiguous float64 copy/view of q; raises ValueError on a wrong shape."""
     q = np.asarray(q, dtype=np.float64)
     if q.ndim == 1:
         q = q[None, :]
     if q.ndim != 2 or q.shape[1] != N_Q:
         raise ValueError(f"configurations: expected shape (N, {N_Q}) with columns {Q_FIELDS}")
+    return np.ascontiguousarray(q)
+
+
+def _raise_first_nonfinite(q: np.ndarray) -> None:
     bad = ~np.isfinite(q)
     if bad.any():
         row, col = np.argwhere(bad)[0]
         raise ValueError(
             f"configurations: row {row}, field {Q_FIELDS[col]!r} = {q[row, col]!r} is not finite"
         )
-    return np.ascontiguousarray(q)
+
+
+def validate_configurations(q) -> np.ndarray:
+    """(N, 10) contiguous float64 copy/view of q; raises ValueError naming the bad field."""
+    q = _as_configurations(q)
+    _raise_first_nonfinite(q)
+    return q
 
 
 @dataclass(frozen=True)
@@ -413,9 +453,10 @@ def check_batch(model: M.CellModel, q, *, threads: int | None = None) -> BatchRe
 
     ``threads`` limits the numba thread count for this call (benchmarks).
     """
-    q = validate_configurations(q)
+    q = _as_configurations(q)  # finiteness is checked inside the kernel, in parallel
     n = q.shape[0]
     words = max(1, (model.n_pairs + 63) // 64)
+    nonfinite = np.zeros((n + _CHUNK - 1) // _CHUNK, dtype=np.int64)
     collide = np.empty(n, dtype=np.bool_)
     mask = np.empty((n, words), dtype=np.uint64)
     clearance = np.empty(n)
@@ -426,11 +467,13 @@ def check_batch(model: M.CellModel, q, *, threads: int | None = None) -> BatchRe
     try:
         _check_kernel(
             q, model.geom, model.radii, model.pairs, model.pair_kind, model.pair_class,
-            model.class_rsum, M.LINK_ENDPOINTS, model.obstacles, collide, mask, clearance,
-            min_pair,
+            model.class_rsum, M.LINK_ENDPOINTS, model.link_length_sq, model.obstacles, collide,
+            mask, clearance, min_pair, nonfinite,
         )  # fmt: skip
     finally:
         numba.set_num_threads(old)
+    if nonfinite.any():
+        _raise_first_nonfinite(q)
     return BatchResult(collide, mask, clearance, min_pair)
 
 

@@ -24,6 +24,7 @@ each robot and between them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,6 +122,10 @@ class CellModel:
         class_rsum: (n_classes,) float64 distinct capsule radius sums [m].
         geom: (N_G,) float64 packed geometry (see G_* indices).
         obstacles: (K, 6) float64 boxes lo, hi in frame 0 [m].
+        link_length_sq: (N_LINKS,) float64 squared length [m²] of each link whose length
+            never changes (platform and base edges √3·r, √3·R, tool h, serial links s_k),
+            NaN for the legs; the kernel uses these constants instead of per-configuration
+            values.
     """
 
     scene: Scene
@@ -132,6 +137,7 @@ class CellModel:
     class_rsum: np.ndarray
     geom: np.ndarray
     obstacles: np.ndarray
+    link_length_sq: np.ndarray
 
     @classmethod
     def from_scene(cls, scene: Scene, *, pairs: str = "all") -> CellModel:
@@ -183,6 +189,8 @@ class CellModel:
         class_rsum = np.unique(rsum[caps]) if caps.any() else np.zeros(1)
         pair_class = np.searchsorted(class_rsum, rsum).clip(0, len(class_rsum) - 1)
         pair_class[~caps] = 0
+        link_len = [math.nan] * 3 + [math.sqrt(3) * tp.platform_radius] * 3
+        link_len += [math.sqrt(3) * tp.base_radius] * 3 + [tp.tool_offset, *ss.link_lengths]
         return cls(
             scene=scene,
             body_names=tuple(names),
@@ -193,6 +201,7 @@ class CellModel:
             class_rsum=np.ascontiguousarray(class_rsum, dtype=np.float64),
             geom=geom,
             obstacles=np.ascontiguousarray(obst.reshape(-1, 6)),
+            link_length_sq=np.square(np.array(link_len, dtype=np.float64)),
         )
 
     @property

@@ -57,11 +57,12 @@ def closest_parameters(rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inv_a, in
     b = d1x * d2x + d1y * d2y + d1z * d2z
     c = d1x * rx + d1y * ry + d1z * rz
     f = d2x * rx + d2y * ry + d2z * rz
-    denom = a * e - b * b
+    ae = a * e
+    denom = ae - b * b
     num = b * f - c * e
     s_int = _clamp01(num / denom)  # computed unconditionally: selects vectorise, branches not
     s_par = 1.0 if num > 0.0 else 0.0
-    s0 = s_int if denom > _PARALLEL_EPS * a * e else s_par
+    s0 = s_int if denom > _PARALLEL_EPS * ae else s_par
     tn = b * s0 + f
     t = _clamp01(tn * inv_e)
     s_lo = _clamp01(-c * inv_a)
@@ -111,55 +112,69 @@ def _clamp(x, lo, hi):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _box_slope(p0, d, lo, hi, t):
-    """½ d/dt of the squared distance from p0 + t·d to the box [lo, hi]."""
-    acc = 0.0
-    for k in range(3):
-        x = p0[k] + t * d[k]
-        acc += (x - _clamp(x, lo[k], hi[k])) * d[k]
-    return acc
+def _axis_slope(p, d, lo, hi, t):
+    """One axis's part of ½ d/dt of the squared distance from p + t·d to the slab [lo, hi]."""
+    x = p + t * d
+    return (x - _clamp(x, lo, hi)) * d
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _narrow(p0, d, lo, hi, tb, t_lo, t_hi):
-    """Shrink the bracket [t_lo, t_hi] of the minimiser with a candidate breakpoint tb."""
-    valid = tb >= 0.0 and tb <= 1.0  # False for the NaN/inf of an axis with d_k = 0
-    neg = _box_slope(p0, d, lo, hi, tb) < 0.0
-    t_lo = max(t_lo, tb) if (valid and neg) else t_lo
-    t_hi = min(t_hi, tb) if (valid and not neg) else t_hi
+def _narrow(p0, d, lo, hi, k, face, inv, t_lo, t_hi):
+    """Shrink the bracket [t_lo, t_hi] of the minimiser with axis k's breakpoint where
+    x_k(t) = face. There axis k's own slope term is exactly 0 (x_k is on the face), so only
+    the other two axes are summed. Bitwise & (not `and`) keeps it branch-free."""
+    tb = (face - p0[k]) * inv
+    valid = (tb >= 0.0) & (tb <= 1.0)  # False for the NaN/inf of an axis with d_k = 0
+    j1 = 1 if k == 0 else 0
+    j2 = 1 if k == 2 else 2
+    slope = _axis_slope(p0[j1], d[j1], lo[j1], hi[j1], tb) + _axis_slope(
+        p0[j2], d[j2], lo[j2], hi[j2], tb
+    )
+    t_lo = max(t_lo, tb) if (valid & (slope < 0.0)) else t_lo
+    t_hi = min(t_hi, tb) if (valid & (slope >= 0.0)) else t_hi
     return t_lo, t_hi
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _piece_terms(p, d, lo, hi, tm):
+    """One axis's (numerator, denominator) of the quadratic piece's minimiser at tm."""
+    x = p + tm * d
+    c = _clamp(x, lo, hi)
+    active = x != c
+    return ((c - p) * d if active else 0.0), (d * d if active else 0.0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def segment_box(p0, p1, lo, hi):
     """Minimum distance between segment p0p1 and the axis-aligned box [lo, hi].
 
-    f(t) = dist²(p0 + t·d, box) is convex and piecewise quadratic, its pieces separated
-    by the (≤ 6) parameters where a coordinate crosses a slab face. Its slope f' is
-    non-decreasing, so the minimiser lies between the last candidate (0, 1 or a
-    breakpoint) with f' < 0 and the first with f' ≥ 0 — one quadratic piece, minimised in
-    closed form. Branch-free (selects), no sorting, no allocation. Returns (distance, t):
-    the closest segment point is p0 + t·d; the closest box point is that point clamped
-    to the box.
+    f(t) = dist²(p0 + t·d, box) is convex, C¹ and piecewise quadratic, its pieces
+    separated by the (≤ 6) parameters where a coordinate crosses a slab face. Its slope
+    f' is non-decreasing, so the minimiser over [0, 1] lies between the last breakpoint
+    with f' < 0 (or 0) and the first with f' ≥ 0 (or 1) — one quadratic piece, minimised
+    in closed form and clamped to that bracket. Branch-free (selects, constant indices),
+    so that loops over configurations vectorise; no sorting, no allocation. Returns
+    (distance, t): the closest segment point is p0 + t·d; the closest box point is that
+    point clamped to the box.
     """
     d = (p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2])
     t_lo = 0.0
     t_hi = 1.0
-    t_lo, t_hi = _narrow(p0, d, lo, hi, 0.0, t_lo, t_hi)
-    t_lo, t_hi = _narrow(p0, d, lo, hi, 1.0, t_lo, t_hi)
-    for k in range(3):
-        t_lo, t_hi = _narrow(p0, d, lo, hi, (lo[k] - p0[k]) / d[k], t_lo, t_hi)
-        t_lo, t_hi = _narrow(p0, d, lo, hi, (hi[k] - p0[k]) / d[k], t_lo, t_hi)
+    inv0 = 1.0 / d[0]
+    inv1 = 1.0 / d[1]
+    inv2 = 1.0 / d[2]
+    t_lo, t_hi = _narrow(p0, d, lo, hi, 0, lo[0], inv0, t_lo, t_hi)
+    t_lo, t_hi = _narrow(p0, d, lo, hi, 0, hi[0], inv0, t_lo, t_hi)
+    t_lo, t_hi = _narrow(p0, d, lo, hi, 1, lo[1], inv1, t_lo, t_hi)
+    t_lo, t_hi = _narrow(p0, d, lo, hi, 1, hi[1], inv1, t_lo, t_hi)
+    t_lo, t_hi = _narrow(p0, d, lo, hi, 2, lo[2], inv2, t_lo, t_hi)
+    t_lo, t_hi = _narrow(p0, d, lo, hi, 2, hi[2], inv2, t_lo, t_hi)
     tm = 0.5 * (t_lo + t_hi)
-    num = 0.0
-    den = 0.0
-    for k in range(3):
-        x = p0[k] + tm * d[k]
-        c = _clamp(x, lo[k], hi[k])
-        active = x != c
-        num -= (p0[k] - c) * d[k] if active else 0.0
-        den += d[k] * d[k] if active else 0.0
-    t = _clamp(num / den, t_lo, t_hi) if den > 0.0 else tm
+    n0, e0 = _piece_terms(p0[0], d[0], lo[0], hi[0], tm)
+    n1, e1 = _piece_terms(p0[1], d[1], lo[1], hi[1], tm)
+    n2, e2 = _piece_terms(p0[2], d[2], lo[2], hi[2], tm)
+    den = e0 + e1 + e2
+    t = _clamp((n0 + n1 + n2) / den, t_lo, t_hi) if den > 0.0 else tm
     p = (p0[0] + t * d[0], p0[1] + t * d[1], p0[2] + t * d[2])
     return point_box_distance(p, lo, hi), t
 

@@ -167,3 +167,21 @@ def test_geometry_vector(scene):
     assert tuple(g[5:8]) == sc.serial.link_lengths and g[8] == -0.25 and g[9] == 0.1
     lo, hi = sc.turntable.box_frame1()
     assert tuple(g[10:13]) == lo and tuple(g[13:16]) == hi
+
+
+def test_constant_link_lengths_match_the_kinematics(scene):
+    """The kernel's constant squared lengths (every link but the legs) equal the lengths of
+    the links computed from random configurations, and the legs are marked variable."""
+    from kinematics.interference import link_segments
+
+    model = CellModel.from_scene(scene)
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-2.0, 2.0, (2000, 10))  # any finite q: the lengths do not depend on it
+    seg = link_segments(model, q)
+    length_sq = np.sum((seg[:, :, 1] - seg[:, :, 0]) ** 2, axis=-1)  # (N, 13)
+    assert np.isnan(model.link_length_sq[:3]).all()
+    np.testing.assert_allclose(
+        length_sq[:, 3:], np.broadcast_to(model.link_length_sq[3:], length_sq[:, 3:].shape),
+        rtol=1e-12,
+    )  # fmt: skip
+    assert np.ptp(length_sq[:, :3]) > 0.01  # the legs do change
