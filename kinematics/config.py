@@ -73,9 +73,11 @@ class _Table:
             raise ConfigError(f"{full} = {v!r}: must be finite")
         return float(v)
 
-    def nums(self, key: str, n: int, default: tuple[float, ...]) -> tuple[float, ...]:
+    def nums(self, key: str, n: int, default: tuple[float, ...] | None) -> tuple[float, ...]:
         full = f"{self.name}.{key}"
         if key not in self.data:
+            if default is None:
+                raise ConfigError(f"{full}: missing (required, a list of {n} numbers)")
             return default
         v = self.data.pop(key)
         if not isinstance(v, list) or len(v) != n:
@@ -225,8 +227,9 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
             pl.num("lambda_max_deg", dr.lam_range[1] / DEG) * DEG,
         ),
     )  # fmt: skip
-    # the current placement lives in [placement] too (x_mm, y_mm, lambda_deg)
-    place_keys = {k: pl.data.pop(k) for k in ("x_mm", "y_mm", "lambda_deg") if k in pl.data}
+    # the current placement lives in [placement] too (x_mm, y_mm, lambda_deg), checked here
+    # so that an error names placement.<key>
+    place_keys = {k: pl.num(k) for k in ("x_mm", "y_mm", "lambda_deg") if k in pl.data}
     pl.done()
 
     pt = _Table("pose", top.data.pop("pose", {}))
@@ -252,8 +255,8 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
     for i, raw in enumerate(raw_obst):
         ot = _Table(f"obstacles[{i}]", raw)
         oname = ot.text("name", f"obstacle{i}")
-        lo = tuple(v * MM for v in ot.nums("min_mm", 3, (math.nan,) * 3))
-        hi = tuple(v * MM for v in ot.nums("max_mm", 3, (math.nan,) * 3))
+        lo = tuple(v * MM for v in ot.nums("min_mm", 3, None))
+        hi = tuple(v * MM for v in ot.nums("max_mm", 3, None))
         obstacles.append(_wrap(f"obstacles[{i}]", Box, oname, lo, hi))
         ot.done()
 

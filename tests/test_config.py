@@ -304,8 +304,9 @@ INVALID = [
     ("placement", "x_min_mm", 1000, "placement.x_[min|max]_mm: range [1000 mm, 1000 mm]"),
     ("placement", "y_max_mm", -2000, "placement.y_[min|max]_mm: range [-1000 mm, -2000 mm]"),
     ("placement", "lambda_min_deg", -400, "placement.lambda_[min|max]_deg: range [-400 deg"),
-    ("placement", "x_mm", math.nan, "x_mm = nan"),
-    ("placement", "y_mm", "a", "y_mm: expected a number"),
+    ("placement", "x_mm", math.nan, "placement.x_mm = nan"),
+    ("placement", "y_mm", "a", "placement.y_mm: expected a number"),
+    ("placement", "lambda_deg", math.inf, "placement.lambda_deg = inf"),
     ("pose", "z_mm", math.nan, "pose.z_mm = nan"),
     ("pose", "phi_deg", math.inf, "pose.phi_deg = inf"),
     ("pose", "psi_deg", "0", "pose.psi_deg: expected a number"),
@@ -372,7 +373,7 @@ POSES_AND_OBSTACLES = [
     ),
     (
         lambda d: d.update(obstacles=[{"name": "b", "min_mm": [0, 0, 0]}]),
-        "obstacles[b].max_mm[0]",
+        "obstacles[0].max_mm: missing (required, a list of 3 numbers)",
     ),
     (
         lambda d: d.update(
