@@ -33,10 +33,12 @@ Rounding guarantee
     point evaluation of the same formula at any point of the box (rounding is monotone;
     for libm functions this needs libm errors below ``LIBM_ULPS - 1`` ulp).
     * ``+ - * /``, integer powers and ``sqrt`` are correctly rounded in IEEE 754, so one
-      ``np.nextafter`` step outward on each bound (per multiplication for powers) is enough;
-      results are at most 1 ulp per side wider than necessary. The steps are done on the bit
-      pattern (:func:`_step`, identical to repeated ``np.nextafter`` but inlinable).
-      Negation, ``abs``, ``min``, ``max`` are exact and not widened.
+      float step outward on each bound (per multiplication for powers) is enough. It is
+      taken branch-free as v ∓ (|v|·2⁻⁵² + 1e-300) (:func:`_dn` / :func:`_up`): at least
+      one step, at most two, plus 1e-300 absolute (so an exact 0 never becomes a
+      subnormal; it matters only for bounds below ~1e-284). All-finite operands take a
+      fast path without NaN/infinity tests. Negation, ``abs``, ``min``, ``max`` are exact
+      and not widened.
     * ``sin cos atan asin acos atan2 exp log`` come from the platform libm, which is not
       correctly rounded (glibc documents errors up to 1-2 ulp); their endpoint values are
       widened by ``LIBM_ULPS`` (= 4) ulp per side by :func:`_widen_lo` / :func:`_widen_hi` and
@@ -394,10 +396,14 @@ def _step(v, n):
     return -_i2f(-k)
 
 
-#: Outward-rounded bounds that would be zero or subnormal are replaced by ±_TINY or 0 (still
-#: outward): one step from an exact 0 is the subnormal 5e-324, and subnormal operands make
-#: every later floating-point operation ~100x slower on x86.
+#: Absolute part of the outward rounding of arithmetic (:func:`_dn`, :func:`_up`) and floor
+#: of the libm widening (:func:`_widen_lo`): one step from an exact 0 is the subnormal
+#: 5e-324, and subnormal operands make every later floating-point operation ~100x slower
+#: on x86. (A result within 2e-308 of ±1e-300 could still round to a subnormal: harmless
+#: for soundness, and not met in practice.)
 _TINY = 1e-300
+_ULP_REL = 2.0**-52  # ulp(v) <= |v|·2⁻⁵² for every finite v
+_MAX_FLOAT = float(np.finfo(np.float64).max)
 
 
 @njit(cache=True, inline="always")
@@ -416,15 +422,21 @@ def _tiny_hi(w):
 
 @njit(cache=True)
 def _dn(v):
-    """A float64 below ``v``: ``np.nextafter(v, -inf)`` (``+inf`` -> max float), except that
-    results in (-1e-300, 1e-300) become -1e-300 or 0 (see :data:`_TINY`)."""
-    return _tiny_lo(_step(v, -1))
+    """A float64 at least one step below ``v`` (outward rounding of a correctly rounded
+    result): v - (|v|·2⁻⁵² + 1e-300). |v|·2⁻⁵² ≥ ulp(v), so the difference rounds to the
+    float before v or the one before that (rounding is monotone); the absolute 1e-300
+    (:data:`_TINY`) takes an exact 0 to -1e-300, not to a subnormal, and widens only
+    bounds below ~1e-284 in magnitude by more than an ulp. Branch-free; +inf gives the
+    largest float; -inf and NaN stay."""
+    w = v - (abs(v) * _ULP_REL + _TINY)
+    return w if v != _INF else _MAX_FLOAT
 
 
 @njit(cache=True)
 def _up(v):
-    """A float64 above ``v``: ``np.nextafter(v, inf)``, with the same tiny-value rule."""
-    return _tiny_hi(_step(v, 1))
+    """A float64 at least one step above ``v`` (mirror of :func:`_dn`)."""
+    w = v + (abs(v) * _ULP_REL + _TINY)
+    return w if v != -_INF else -_MAX_FLOAT
 
 
 @njit(cache=True)
@@ -478,8 +490,18 @@ def _scalar_converter(t):
 # ----------------------------------------------------------------------------------------
 # Interval kernels (Interval -> Interval)
 # ----------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _finite4(a, b):
+    """All four bounds finite (one test: a sum of finite values is finite unless it
+    overflows, which only sends the caller to its general path)."""
+    t = (a.lo + a.hi) + (b.lo + b.hi)
+    return t - t == 0.0
+
+
 @njit(cache=True)
 def _add(a, b):
+    if _finite4(a, b):
+        return Interval(_dn(a.lo + b.lo), _up(a.hi + b.hi))
     if _bad(a) or _bad(b):
         return _nan_iv()
     lo = a.lo + b.lo
@@ -493,6 +515,8 @@ def _add(a, b):
 
 @njit(cache=True)
 def _sub(a, b):
+    if _finite4(a, b):
+        return Interval(_dn(a.lo - b.hi), _up(a.hi - b.lo))
     if _bad(a) or _bad(b):
         return _nan_iv()
     lo = a.lo - b.hi
@@ -529,6 +553,12 @@ def _bmul(u, v):
 
 @njit(cache=True)
 def _mul(a, b):
+    if _finite4(a, b):  # no 0·inf, no NaN: plain products
+        p1 = a.lo * b.lo
+        p2 = a.lo * b.hi
+        p3 = a.hi * b.lo
+        p4 = a.hi * b.hi
+        return Interval(_dn(min(min(p1, p2), min(p3, p4))), _up(max(max(p1, p2), max(p3, p4))))
     if _bad(a) or _bad(b):
         return _nan_iv()
     p1 = _bmul(a.lo, b.lo)
@@ -559,6 +589,12 @@ def _qhi(u, v):
 
 @njit(cache=True)
 def _div(a, b):
+    if _finite4(a, b) and (b.lo > 0.0 or b.hi < 0.0):  # no inf/inf, no 0 in b
+        q1 = a.lo / b.lo
+        q2 = a.lo / b.hi
+        q3 = a.hi / b.lo
+        q4 = a.hi / b.hi
+        return Interval(_dn(min(min(q1, q2), min(q3, q4))), _up(max(max(q1, q2), max(q3, q4))))
     if _bad(a) or _bad(b):
         return _nan_iv()
     if b.lo <= 0.0 <= b.hi:

@@ -521,9 +521,10 @@ def test_tightness_vs_mpmath_iv(name):
         bounds = (alo[i], ahi[i], blo[i], bhi[i]) if name in BINARY else (alo[i], ahi[i])
         nlo, nhi = ref.naive_range(name, *bounds)
         wlo, whi = widened(np.float64(nlo), np.float64(nhi), tol)
-        # bounds within 1e-300 of zero are rounded outward to ±1e-300 (interval._TINY)
-        wlo = -1e-300 if abs(wlo) < 1e-300 else wlo
-        whi = 1e-300 if abs(whi) < 1e-300 else whi
+        # outward rounding also moves every bound by 1e-300 absolute (interval._TINY):
+        # more than an ulp only for bounds below ~1e-284 in magnitude
+        wlo -= 1e-300
+        whi += 1e-300
         assert wlo <= rlo[i] and rhi[i] <= whi, (name, bounds, (rlo[i], rhi[i]), (nlo, nhi))
 
 
@@ -593,8 +594,9 @@ def test_infinite_arithmetic_cases():
     r = _binary(B["sub"], Interval(1.0, inf), Interval(1.0, inf))
     assert (r.lo, r.hi) == (-inf, inf)
     r = _binary(B["mul"], Interval(0.0, 0.0), Interval(-inf, inf))
-    # zero bounds are rounded outward to ±1e-300, never to subnormals (see interval._TINY)
-    assert r.lo <= 0.0 <= r.hi and width(r) <= 2.0000001e-300
+    # zero bounds are rounded outward to ±1e-300, never to subnormals (see interval._TINY);
+    # width() is an upper bound, itself rounded up (+1e-300)
+    assert r.lo == -1e-300 and r.hi == 1e-300 and width(r) <= 3.0000001e-300
     r = _binary(B["mul"], Interval(0.0, 1.0), Interval(1.0, inf))
     assert r.lo <= 0.0 and r.lo >= -1e-300 and r.hi == inf
     r = _binary(B["div"], Interval(0.0, 0.0), Interval(0.0, 0.0))
