@@ -70,11 +70,14 @@ def main() -> None:
     if args.threads:
         numba.set_num_threads(args.threads)
 
+    from kinematics.certificate import certify
     from kinematics.config import load_scene
     from kinematics.interference import check_batch
     from kinematics.model import CellModel
+    from kinematics.motion_bounds import motion_bounds
     from kinematics.params import MM
-    from kinematics.trajectory import certify, check_trajectory, load_trajectory, motion_bounds
+    from kinematics.trajectory import load_trajectory
+    from kinematics.trajectory_check import check_trajectory
 
     scene = load_scene()
     model = CellModel.from_scene(scene)

@@ -4,9 +4,9 @@ batched checker, every edge certified like a trajectory, then shortcutting.
 "How do I get from here to there without a collision": nodes are sampled uniformly in
 the joint ranges (tripod z, ψ, θ, φ; serial θ1..θ3), kept if free and within the tripod
 limits; each node is joined to its k nearest neighbours in the metric
-d(q, q') = w·|q − q'| (w: :func:`kinematics.trajectory.motion_bounds`, so d bounds how
+d(q, q') = w·|q − q'| (w: :func:`kinematics.motion_bounds.motion_bounds`, so d bounds how
 far any link point moves [m]); all candidate edges are checked in one batch (straight
-segments in joint space, :func:`kinematics.trajectory.certify`: proven free with a
+segments in joint space, :func:`kinematics.certificate.certify`: proven free with a
 clearance ≥ ``safety``; tripod limits at every sample, with slightly tightened limits);
 Dijkstra finds the shortest path; nodes are added until start and goal connect. The path
 is shortened greedily (farthest visible waypoint, batched) and by random shortcuts between
@@ -25,9 +25,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .certificate import certify
 from .interference import check_batch
 from .limits import tripod_limits
 from .model import CellModel
+from .motion_bounds import MotionBounds, motion_bounds
 from .params import (
     DEG,
     MM,
@@ -38,14 +40,7 @@ from .params import (
     TripodParams,
     to_edge_units,
 )
-from .trajectory import (
-    MotionBounds,
-    Trajectory,
-    certify,
-    field_ranges,
-    motion_bounds,
-    threads_for,
-)
+from .trajectory import Trajectory, field_ranges, threads_for
 
 log = logging.getLogger(__name__)
 
@@ -55,7 +50,7 @@ JOINTS = (0, 1, 2, 3, 4, 5, 6)
 
 class Edges:
     """Straight joint-space segments qa[e] -> qb[e], e = 0..E-1, as pieces of a
-    :class:`kinematics.trajectory.MotionPath` with parameter t ∈ [0, 1]."""
+    :class:`kinematics.certificate.MotionPath` with parameter t ∈ [0, 1]."""
 
     def __init__(self, qa: np.ndarray, qb: np.ndarray):
         self.qa = np.ascontiguousarray(qa, dtype=np.float64)
@@ -83,7 +78,7 @@ class EdgeChecker:
         bounds: Lipschitz weights of the scene's model.
         tripod: tripod parameters with the limits tightened by ``limit_margin`` (legs by
             1 mm, joint angles by 0.5°), for checks at samples.
-        margin, floor, safety: of :func:`kinematics.trajectory.certify` [m].
+        margin, floor, safety: of :func:`kinematics.certificate.certify` [m].
     """
 
     bounds: MotionBounds

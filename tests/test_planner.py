@@ -16,7 +16,8 @@ from kinematics.interference import check_batch
 from kinematics.limits import tripod_limits
 from kinematics.params import DEG, MM, ConfigError
 from kinematics.planner import EdgeChecker, Edges, path_length, plan
-from kinematics.trajectory import check_trajectory, field_ranges, load_trajectory
+from kinematics.trajectory import field_ranges, load_trajectory
+from kinematics.trajectory_check import check_trajectory
 from viewer.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,5 @@
-"""Tests of ``kinematics.trajectory``: the file format and its validation, the
+"""Tests of ``kinematics.trajectory``, ``motion_bounds``, ``certificate`` and
+``trajectory_check``: the file format and its validation, the
 interpolations, the Lipschitz bounds against finite differences of link points and
 clearances, the certificate (collisions between coarse samples, proofs, near-contacts),
 tripod-limit intervals and ``multirobot trajectory check``."""
@@ -15,29 +16,27 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from kinematics.certificate import BOUNDARY, COLLIDING, NEAR, PROVEN, certify
 from kinematics.config import load_scene
 from kinematics.interference import check_batch, check_detail, link_segments
 from kinematics.model import CellModel
-from kinematics.params import DEG, MM, Q_FIELDS, ConfigError
-from kinematics.trajectory import (
-    BOUNDARY,
-    COLLIDING,
-    NEAR,
-    PROVEN,
-    Trajectory,
+from kinematics.motion_bounds import (
     body_weights,
     box_tilt_radius,
-    certify,
-    check_trajectory,
+    motion_bounds,
+    tripod_tilt_radius,
+)
+from kinematics.params import DEG, MM, Q_FIELDS, ConfigError
+from kinematics.trajectory import (
+    Trajectory,
     field_ranges,
     load_trajectory,
-    motion_bounds,
     pchip_slopes,
     save_trajectory,
     trajectory_from_csv,
     trajectory_from_dict,
-    tripod_tilt_radius,
 )
+from kinematics.trajectory_check import check_trajectory
 from kinematics.tripod import frame1_transform, tripod_points
 from viewer.cli import main
 

@@ -43,7 +43,7 @@ def _add_check_options(p: argparse.ArgumentParser) -> None:
 
 
 def report_lines(rep) -> list[str]:
-    """Plain-text summary of a :class:`kinematics.trajectory.TrajectoryReport` (mm, s)."""
+    """Plain-text summary of a :class:`kinematics.trajectory_check.TrajectoryReport` (mm, s)."""
     tr, c = rep.trajectory, rep.certificate
     out = [
         f"trajectory {tr.name}: {len(tr.times)} waypoints, {tr.duration:.4g} s, "
@@ -103,7 +103,8 @@ def _progress(desc: str, quiet: bool):
 
 def run_check(args) -> int:
     from kinematics.params import ConfigError
-    from kinematics.trajectory import check_trajectory, load_trajectory
+    from kinematics.trajectory import load_trajectory
+    from kinematics.trajectory_check import check_trajectory
 
     scene = _scene(args)
     traj = load_trajectory(args.file, scene)
@@ -157,7 +158,8 @@ def parse_pose(scene, base_name: str | None, items: list[str] | None, which: str
 def run_plan(args) -> int:
     from kinematics.params import ConfigError
     from kinematics.planner import plan
-    from kinematics.trajectory import check_trajectory, load_trajectory, save_trajectory
+    from kinematics.trajectory import load_trajectory, save_trajectory
+    from kinematics.trajectory_check import check_trajectory
 
     scene = _scene(args)
     start = parse_pose(scene, args.start_pose, args.start, "start")

@@ -1,7 +1,7 @@
 """Trajectory player of :class:`viewer.cell_view.CellView`: a "Trajectory" GUI folder.
 
 Features: a file path box and Load (the file is validated and checked once, with the
-certificate of :func:`kinematics.trajectory.check_trajectory`); a time slider [s] with the
+certificate of :func:`kinematics.trajectory_check.check_trajectory`); a time slider [s] with the
 first collision marked; Play / Pause / Step; a speed choice; "Go to first collision"; the
 check's summary; a uPlot of the clearance [mm] over time. Callbacks only move the cell
 (:meth:`CellView.set_pose`, so colliding links turn red as they pass); the check runs at
@@ -21,15 +21,10 @@ import numpy as np
 import viser.uplot as uplot
 
 from kinematics.config import ASSETS
+from kinematics.motion_bounds import MotionBounds, motion_bounds
 from kinematics.params import MM, ConfigError
-from kinematics.trajectory import (
-    MotionBounds,
-    Trajectory,
-    TrajectoryReport,
-    check_trajectory,
-    load_trajectory,
-    motion_bounds,
-)
+from kinematics.trajectory import Trajectory, load_trajectory
+from kinematics.trajectory_check import TrajectoryReport, check_trajectory
 
 from .trajectory_cmd import report_lines
 
