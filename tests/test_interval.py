@@ -23,7 +23,9 @@ from numba import njit
 from coverings.interval import (
     LIBM_ULPS,
     Interval,
+    _dn,
     _step,
+    _up,
     contains,
     has_nan,
     hull,
@@ -896,6 +898,28 @@ def test_step_matches_nextafter(v, n):
             up = np.nextafter(up, np.inf)
             dn = np.nextafter(dn, -np.inf)
     assert _step(v, n) == up and _step(v, -n) == dn
+
+
+@HYP
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_outward_step_is_one_or_two_floats_plus_tiny(v):
+    """_dn / _up move a finite v strictly outward by at least one float, and by at most
+    two floats plus 1e-300 (the absolute part)."""
+    dn, up = _dn(v), _up(v)
+    assert dn < v < up
+    with np.errstate(over="ignore"):  # ±DBL_MAX steps to ±inf
+        assert dn <= np.nextafter(v, -np.inf) and up >= np.nextafter(v, np.inf)
+        dn2 = np.nextafter(np.nextafter(v, -np.inf), -np.inf)
+        up2 = np.nextafter(np.nextafter(v, np.inf), np.inf)
+    assert dn >= dn2 - 1e-300 * (1 + 4 * EPS) and up <= up2 + 1e-300 * (1 + 4 * EPS)
+
+
+def test_outward_step_special_values():
+    assert _dn(math.inf) == DBL_MAX and _up(-math.inf) == -DBL_MAX
+    assert _dn(-math.inf) == -math.inf and _up(math.inf) == math.inf
+    assert math.isnan(_dn(math.nan)) and math.isnan(_up(math.nan))
+    assert _dn(0.0) == -1e-300 and _up(0.0) == 1e-300
+    assert _dn(DBL_MAX) < DBL_MAX and _up(-DBL_MAX) > -DBL_MAX
 
 
 def test_type_name_carries_source_hash():
