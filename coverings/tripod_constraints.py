@@ -31,7 +31,7 @@ from kinematics.params import TripodParams
 from kinematics.tripod import (
     alpha_sincos,
     det3,
-    jacobian_rows_from_sincos,
+    jacobian_rows_from_frame,
     joint_angle_cosines,
     leg_length,
     platform_centre,
@@ -178,7 +178,7 @@ def classify_box(z, psi, theta, p, todo):
                         undecided |= bit
     sign = p[P_SIGN]
     if sign != 0.0 and todo & BIT_DET:
-        d = det3(jacobian_rows_from_sincos(sp, cp, st, ct, z, r, R)) * sign
+        d = det3(jacobian_rows_from_frame(sp, cp, st, ct, sa, ca, m, o, r, R)) * sign
         if upper(d) <= 0.0:
             return OUTSIDE, BIT_DET
         if not lower(d) > p[P_DET_MARGIN]:

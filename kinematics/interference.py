@@ -14,8 +14,13 @@ every configuration of the chunk, that it can neither collide nor be the minimum
 
 Floating point: the batched kernel lets LLVM fuse a·b + c into one FMA (numba's
 ``fastmath={"contract"}``, no other fast-math flag): that changes results by an ulp, never
-their meaning; the one-configuration kernels (closest points) are not fused. Links of
-constant length (everything but the legs) use their squared length from the parameters.
+their meaning; the one-configuration kernels (closest points) are not fused. Numba lets a
+callee inherit its caller's fastmath flags and then shares that compiled version with
+every other caller, so the kinematics formulas it calls (:mod:`kinematics.tripod`,
+:mod:`kinematics.serial`) set ``fastmath=False`` explicitly: only this file's inlined
+loops are fused, and the coverings' results do not depend on which kernel was compiled
+first. Links of constant length (everything but the legs) use their squared length from
+the parameters.
 
 Everything is computed in the tripod's frame 1, where the turntable is axis-aligned: the
 four serial points are moved into it (cheaper than moving the eight tripod points out);

@@ -19,7 +19,7 @@ from numba import njit
 SERIAL_POINT_NAMES = ("A'", "B'", "C'", "G")  # base joint, elbow, wrist, gripper tip
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def planar_points(t1, t2, t3, s1, s2, s3):
     """Joint points in the arm's plane, eqs (54)-(55): partial sums of
     s_i (cos Σθ_j, sin Σθ_j). Returns ((0,0), (f1,f2) after link 1, 2, 3) [m]."""
@@ -31,7 +31,7 @@ def planar_points(t1, t2, t3, s1, s2, s3):
     )  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def planar_points_from_sincos(c1, s_1, c12, s12, c123, s123, s1, s2, s3):
     """Eqs (54)-(55) from cos/sin of the absolute link angles θ1, θ1+θ2, θ1+θ2+θ3."""
     bx = s1 * c1
@@ -44,19 +44,19 @@ def planar_points_from_sincos(c1, s_1, c12, s12, c123, s123, s1, s2, s3):
     return ((zero, zero), (bx, by), (cx, cy), (gx, gy))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def place_point(f, x_s, y_s, base_height, cu, su):
     """Planar point f = (f1, f2) -> frame 0: A' + f1·u + f2·Z0, u = (cu, su, 0)."""
     return (x_s + f[0] * cu, y_s + f[0] * su, base_height + f[1])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def arm_angle(lam, plane_offset, lambda_sign):
     """Angle [rad] of the arm's horizontal direction u in frame 0: s_λ·λ + plane_offset."""
     return lambda_sign * lam + plane_offset
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def serial_points_frame0(
     t1, t2, t3, x_s, y_s, lam, s1, s2, s3, base_height, plane_offset, lambda_sign=1.0
 ):
@@ -66,7 +66,7 @@ def serial_points_frame0(
     return place_planar(f, x_s, y_s, base_height, math.cos(a), math.sin(a))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def place_planar(f, x_s, y_s, base_height, cu, su):
     """All four planar points -> frame 0 (see :func:`place_point`)."""
     return (
@@ -77,7 +77,7 @@ def place_planar(f, x_s, y_s, base_height, cu, su):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def _serial_kernel(q, s, base_height, plane_offset, lambda_sign, out):
     for n in range(q.shape[0]):
         pts = serial_points_frame0(

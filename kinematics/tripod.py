@@ -22,7 +22,7 @@ SQRT3 = math.sqrt(3.0)
 LEG_DIRS = ((1.0, 0.0), (-0.5, 0.5 * SQRT3), (-0.5, -0.5 * SQRT3))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def alpha_sincos(sp, cp, st, ct):
     """(sin α, cos α) of eq. (1) from sin/cos of ψ and θ:
     (sinψ sinθ, cosψ + cosθ) / (1 + cosψ cosθ).
@@ -38,14 +38,14 @@ def alpha_sincos(sp, cp, st, ct):
     return (sp * st / rho, (cp + ct) / rho)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def platform_alpha(psi, theta):
     """α [rad] of eq. (1) (atan2 branch, see :func:`alpha_sincos`), for display."""
     sa, ca = alpha_sincos(math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta))
     return math.atan2(sa, ca)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def rotation_from_sincos(sp, cp, st, ct, sa, ca):
     """Rotation part of M_2_1 (eq. 6) = Ry(θ)·Rx(ψ)·Rz(α) from sines and cosines.
 
@@ -65,7 +65,7 @@ def rotation_from_sincos(sp, cp, st, ct, sa, ca):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def platform_rotation(psi, theta):
     """M_2_1 rotation (eq. 6) for platform angles ψ, θ [rad], with α from eq. (1)."""
     sp = math.sin(psi)
@@ -76,7 +76,7 @@ def platform_rotation(psi, theta):
     return rotation_from_sincos(sp, cp, st, ct, sa, ca)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def platform_centre(m, z, r):
     """O = (x1, y1, z1) in frame 1, eqs (2)-(3): x1 = r/2 (M11 - M22), y1 = -r M21.
 
@@ -85,7 +85,7 @@ def platform_centre(m, z, r):
     return (0.5 * r * (m[0] - m[4]), m[3] * (-r), z)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def platform_joint(m, o, r, i):
     """E_i in frame 1, eqs (10)-(12): O + M·E_i^(2), E_i^(2) = r (cos 120°i, sin 120°i, 0)."""
     ex = r * LEG_DIRS[i][0]
@@ -99,19 +99,19 @@ def platform_joint(m, o, r, i):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def base_joint(R, i):
     """D_i in frame 1, eq. (13)."""
     return (R * LEG_DIRS[i][0], R * LEG_DIRS[i][1], 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def tool_point(m, o, h):
     """O' in frame 1, eqs (4)-(7): O + h·(M13, M23, M33)."""
     return (o[0] + h * m[2], o[1] + h * m[5], o[2] + h * m[8])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def leg_length(m, o, r, R, i):
     """l_i, eqs (9), (14)-(16), written in the leg's own vertical plane.
 
@@ -126,28 +126,28 @@ def leg_length(m, o, r, R, i):
     return math.sqrt((rho - R) ** 2 + e[2] ** 2)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def to_frame0(p, cphi, sphi, x0, y0):
     """Frame 1 -> frame 0, eqs (17)-(18): (cφ(x+x0) - sφ z, y + y0, sφ(x+x0) + cφ z)."""
     x = p[0] + x0
     return (cphi * x - sphi * p[2], p[1] + y0, sphi * x + cphi * p[2])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def to_frame1(p, cphi, sphi, x0, y0):
     """Frame 0 -> frame 1: the inverse of :func:`to_frame0`."""
     y = p[1] - y0
     return (cphi * p[0] + sphi * p[2] - x0, y, cphi * p[2] - sphi * p[0])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def alpha_derivatives(sp, cp, st, ct):
     """(∂α/∂ψ, ∂α/∂θ) of eq. (1): (sinθ, sinψ) / (1 + cosψ cosθ)."""
     k = 1.0 / (1.0 + cp * ct)
     return (st * k, sp * k)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def jacobian_rows(psi, theta, z, r, R):
     """Rows K_i = (E_i - D_i)·∂E_i/∂(z, θ, ψ), i = 1..3, so that ∂l_i/∂q = K_i / l_i.
 
@@ -167,34 +167,41 @@ def jacobian_rows(psi, theta, z, r, R):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def jacobian_rows_from_sincos(sp, cp, st, ct, z, r, R):
     """:func:`jacobian_rows` from sin/cos of ψ and θ (callers that already have them)."""
     sa, ca = alpha_sincos(sp, cp, st, ct)
+    m = rotation_from_sincos(sp, cp, st, ct, sa, ca)
+    return jacobian_rows_from_frame(sp, cp, st, ct, sa, ca, m, platform_centre(m, z, r), r, R)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def jacobian_rows_from_frame(sp, cp, st, ct, sa, ca, m, o, r, R):
+    """:func:`jacobian_rows` from sin/cos of ψ, θ, α, the rotation m
+    (:func:`rotation_from_sincos`) and the centre o (:func:`platform_centre`) — callers
+    that already have them. ∂M reuses the entries of m (the same expressions)."""
     da = alpha_derivatives(sp, cp, st, ct)
     ap = da[0]
     at = da[1]
-    m = rotation_from_sincos(sp, cp, st, ct, sa, ca)
     # ∂M/∂ψ, first two columns (the platform joints have no z component in frame 2)
-    p11 = cp * st * sa + (sp * st * ca - ct * sa) * ap
-    p12 = cp * st * ca - (ct * ca + sp * st * sa) * ap
+    p11 = cp * st * sa + m[1] * ap
+    p12 = cp * st * ca - m[0] * ap
     p21 = cp * ca * ap - sp * sa
     p22 = -(sp * ca) - cp * sa * ap
-    p31 = cp * ct * sa + (sp * ct * ca + st * sa) * ap
-    p32 = cp * ct * ca + (st * ca - sp * ct * sa) * ap
+    p31 = cp * ct * sa + m[7] * ap
+    p32 = cp * ct * ca - m[6] * ap
     # ∂M/∂θ
-    t11 = sp * ct * sa - st * ca + (sp * st * ca - ct * sa) * at
-    t12 = st * sa + sp * ct * ca - (ct * ca + sp * st * sa) * at
+    t11 = m[6] + m[1] * at
+    t12 = m[7] - m[0] * at
     t21 = cp * ca * at
     t22 = -(cp * sa * at)
-    t31 = -(ct * ca) - sp * st * sa + (sp * ct * ca + st * sa) * at
-    t32 = ct * sa - sp * st * ca + (st * ca - sp * ct * sa) * at
+    t31 = -m[0] + m[7] * at
+    t32 = -m[1] - m[6] * at
     # ∂O/∂ψ, ∂O/∂θ from eqs (2)-(3)
     dox_p = 0.5 * r * (p11 - p22)
     doy_p = p21 * (-r)
     dox_t = 0.5 * r * (t11 - t22)
     doy_t = t21 * (-r)
-    o = platform_centre(m, z, r)
     dm = (p11, p12, p21, p22, p31, p32, t11, t12, t21, t22, t31, t32)
     do = (dox_p, doy_p, dox_t, doy_t)
     k1 = _jacobian_row(m, o, dm, do, r, R, 0)
@@ -204,7 +211,7 @@ def jacobian_rows_from_sincos(sp, cp, st, ct, z, r, R):
     return (k1[0], k1[2], k1[1], k2[0], k2[2], k2[1], k3[0], k3[2], k3[1])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def _jacobian_row(m, o, dm, do, r, R, i):
     """Row i of K (see :func:`jacobian_rows`): dm = ∂M/∂ψ, ∂M/∂θ entries, do = ∂O."""
     ex = r * LEG_DIRS[i][0]
@@ -223,7 +230,7 @@ def _jacobian_row(m, o, dm, do, r, R, i):
     return (wz, wx * dpx + wy * dpy + wz * dpz, wx * dtx + wy * dty + wz * dtz)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def det3(k):
     """Determinant of a row-major 3×3 9-tuple."""
     return (
@@ -233,13 +240,13 @@ def det3(k):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def platform_vector(m, x, y):
     """M·(x, y, 0): a vector of the platform plane (frame 2) expressed in frame 1."""
     return (m[0] * x + m[1] * y, m[3] * x + m[4] * y, m[6] * x + m[7] * y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def joint_angle_cosines(m, o, r, R, i):
     """cos β_i^(1..3), eqs (29)-(32): angles at E_i between the leg E_i→D_i and
     E_i→E_{i+1}, E_i→O, E_i→E_{i+2}.
@@ -274,7 +281,7 @@ def joint_angle_cosines(m, o, r, R, i):
 # Float-only conveniences built from the formulas above (numpy in, numpy out).
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def tripod_points_frame1(z, psi, theta, r, R, h):
     """(D1, D2, D3, E1, E2, E3, O, O') in frame 1, each a 3-tuple."""
     return tripod_points_from_sincos(
@@ -282,7 +289,7 @@ def tripod_points_frame1(z, psi, theta, r, R, h):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def tripod_points_from_sincos(z, sp, cp, st, ct, r, R, h):
     """As :func:`tripod_points_frame1`, from sin/cos of ψ and θ (batched kernels)."""
     sa, ca = alpha_sincos(sp, cp, st, ct)
@@ -300,7 +307,7 @@ def tripod_points_from_sincos(z, sp, cp, st, ct, r, R, h):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def _points_kernel(q, r, R, h, x0, y0, out):
     for n in range(q.shape[0]):
         pts = tripod_points_frame1(q[n, 0], q[n, 1], q[n, 2], r, R, h)
@@ -315,7 +322,7 @@ def _points_kernel(q, r, R, h, x0, y0, out):
                 out[n, 1, k, j] = p0[j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def _legs_det_kernel(q, r, R, legs, det, cosb):
     for n in range(q.shape[0]):
         z = q[n, 0]

@@ -185,3 +185,21 @@ def test_constant_link_lengths_match_the_kinematics(scene):
         rtol=1e-12,
     )  # fmt: skip
     assert np.ptp(length_sq[:, :3]) > 0.01  # the legs do change
+
+
+def test_shared_kinematics_formulas_never_inherit_fastmath():
+    """The batched interference kernel is compiled with fastmath={"contract"}; numba would
+    compile its callees with the caller's flags and share that version with the coverings
+    (results then depend on which kernel was compiled first). Every jitted formula of
+    kinematics.tripod and kinematics.serial therefore sets fastmath=False itself."""
+    from numba.core.registry import CPUDispatcher
+
+    from kinematics import serial, tripod
+
+    found = 0
+    for mod in (tripod, serial):
+        for name, obj in vars(mod).items():
+            if isinstance(obj, CPUDispatcher) and obj.__module__ == mod.__name__:
+                found += 1
+                assert obj.targetoptions.get("fastmath") is False, f"{mod.__name__}.{name}"
+    assert found >= 25
