@@ -16,8 +16,9 @@ Floating point: the batched kernel lets LLVM fuse a·b + c into one FMA (numba's
 ``fastmath={"contract"}``, no other fast-math flag): that changes results by an ulp, never
 their meaning; the one-configuration kernels (closest points) are not fused. Numba lets a
 callee inherit its caller's fastmath flags and then shares that compiled version with
-every other caller, so the kinematics formulas it calls (:mod:`kinematics.tripod`,
-:mod:`kinematics.serial`) set ``fastmath=False`` explicitly: only this file's inlined
+every other caller, so the functions it calls that are not IR-inlined
+(:mod:`kinematics.tripod`, :mod:`kinematics.serial`, :mod:`kinematics.segments`,
+:mod:`kinematics.sincos`) set ``fastmath=False`` explicitly: only this file's inlined
 loops are fused, and the coverings' results do not depend on which kernel was compiled
 first. Links of constant length (everything but the legs) use their squared length from
 the parameters.

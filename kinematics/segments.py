@@ -71,7 +71,7 @@ def closest_parameters(rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inv_a, in
     return s, t
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def segment_segment(p0, p1, q0, q1):
     """Minimum distance between segments p0p1 and q0q1 (3-tuples, metres).
 
@@ -183,7 +183,7 @@ def segment_box(p0, p1, lo, hi):
 # numpy-facing wrappers (validated), used by tests, the CLI and the viewer
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def _seg_seg_kernel(p0, p1, q0, q1, out):
     for n in range(p0.shape[0]):
         d, s, t = segment_segment(
@@ -197,7 +197,7 @@ def _seg_seg_kernel(p0, p1, q0, q1, out):
         out[n, 2] = t
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def _seg_box_kernel(p0, p1, lo, hi, out):
     for n in range(p0.shape[0]):
         d, t = segment_box(

@@ -63,7 +63,7 @@ def sincos(x):
     return sn, cn
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def _sincos_kernel(x, s, c):
     for i in range(x.shape[0]):
         a, b = sincos(x[i])

@@ -189,17 +189,20 @@ def test_constant_link_lengths_match_the_kinematics(scene):
 
 def test_shared_kinematics_formulas_never_inherit_fastmath():
     """The batched interference kernel is compiled with fastmath={"contract"}; numba would
-    compile its callees with the caller's flags and share that version with the coverings
-    (results then depend on which kernel was compiled first). Every jitted formula of
-    kinematics.tripod and kinematics.serial therefore sets fastmath=False itself."""
+    compile its (not IR-inlined) callees with the caller's flags and share that version
+    with the coverings (results then depend on which kernel was compiled first). Every
+    such jitted function of the modules the kernel calls therefore sets fastmath=False."""
     from numba.core.registry import CPUDispatcher
 
-    from kinematics import serial, tripod
+    from kinematics import segments, serial, sincos, tripod
 
     found = 0
-    for mod in (tripod, serial):
+    for mod in (tripod, serial, segments, sincos):
         for name, obj in vars(mod).items():
-            if isinstance(obj, CPUDispatcher) and obj.__module__ == mod.__name__:
-                found += 1
-                assert obj.targetoptions.get("fastmath") is False, f"{mod.__name__}.{name}"
-    assert found >= 25
+            if not isinstance(obj, CPUDispatcher) or obj.__module__ != mod.__name__:
+                continue
+            if obj.targetoptions.get("inline") == "always":
+                continue  # inlined into the caller's IR: compiled as part of the caller
+            found += 1
+            assert obj.targetoptions.get("fastmath") is False, f"{mod.__name__}.{name}"
+    assert found >= 29
