@@ -36,7 +36,9 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from . import model as M
 from .params import N_Q, Q_FIELDS
@@ -54,6 +56,35 @@ log = logging.getLogger(__name__)
 
 _CHUNK = 64  # configurations per vectorised chunk
 _BLOCKS = 64  # parallel work items (≥ threads, for load balance)
+
+
+class _WideVectorAttributes(ir.FunctionAttributes):
+    """Function attributes plus LLVM's ``"prefer-vector-width"="512"``."""
+
+    def __bool__(self):
+        return True
+
+    def _to_list(self, ret_type):
+        return super()._to_list(ret_type) + ['"prefer-vector-width"="512"']
+
+
+@intrinsic
+def _prefer_wide_vectors(typingctx):
+    """Ask LLVM to vectorise the calling function with 512-bit vectors where the CPU has
+    them (AVX-512; elsewhere the attribute is ignored). LLVM's x86 default prefers 256-bit
+    vectors even on AVX-512 CPUs; clang's ``-mprefer-vector-width=512`` sets this same
+    per-function attribute. Only vector width changes: no reassociation, so results are
+    identical."""
+
+    def codegen(context, builder, sig, args):
+        attrs = builder.function.attributes
+        if isinstance(attrs, ir.FunctionAttributes):  # llvmlite's IR text carries it
+            attrs.__class__ = _WideVectorAttributes
+        else:  # pragma: no cover - other llvmlite versions: only speed is lost
+            log.debug("llvmlite FunctionAttributes changed: default vector width")
+        return context.get_dummy_value()
+
+    return types.none(), codegen
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -208,6 +239,7 @@ def _check_block(
     (ii) loops over a constant trip count from index 0 (a short last chunk is padded with
     copies of its last row), so numba's negative-index wraparound folds away.
     """
+    _prefer_wide_vectors()
     n = q.shape[0]
     n_pairs = pairs.shape[0]
     n_links = M.N_LINKS
@@ -471,11 +503,14 @@ def check_batch(model: M.CellModel, q, *, threads: int | None = None) -> BatchRe
     if threads is not None:
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
     try:
-        _check_kernel(
-            q, model.geom, model.radii, model.pairs, model.pair_kind, model.pair_class,
-            model.class_rsum, M.LINK_ENDPOINTS, model.link_length_sq, model.obstacles, collide,
-            mask, clearance, min_pair, nonfinite,
-        )  # fmt: skip
+        # dynamic scheduling of the blocks: a thread slowed by other load does not hold up
+        # the call (static halves finish when the slower thread does)
+        with numba.parallel_chunksize(1):
+            _check_kernel(
+                q, model.geom, model.radii, model.pairs, model.pair_kind, model.pair_class,
+                model.class_rsum, M.LINK_ENDPOINTS, model.link_length_sq, model.obstacles,
+                collide, mask, clearance, min_pair, nonfinite,
+            )  # fmt: skip
     finally:
         numba.set_num_threads(old)
     if nonfinite.any():

@@ -311,3 +311,36 @@ def test_wrong_shape(model, shape):
         check_batch(model, np.zeros(shape))
     with pytest.raises(ValueError, match=r"\(N, 10\)"):
         check_detail(model, np.zeros(shape))
+
+
+def test_block_kernel_asks_for_wide_vectors():
+    """``_prefer_wide_vectors()`` gives the calling function LLVM's
+    "prefer-vector-width"="512" (AVX-512 CPUs then use 512-bit vectors there and only
+    there), and the batched block kernel calls it."""
+    import inspect
+
+    import llvmlite.binding as llvm
+    from numba import njit
+
+    from kinematics.interference import _check_block, _prefer_wide_vectors
+
+    def axpy(a, b, out):
+        _prefer_wide_vectors()
+        for i in range(a.shape[0]):
+            out[i] = 2.0 * a[i] + b[i]
+
+    def plain(a, b, out):
+        for i in range(a.shape[0]):
+            out[i] = 2.0 * a[i] + b[i]
+
+    x = np.arange(1000.0)
+    wide, base = njit(error_model="numpy")(axpy), njit(error_model="numpy")(plain)
+    out_w, out_b = np.empty_like(x), np.empty_like(x)
+    wide(x, x, out_w)
+    base(x, x, out_b)
+    assert np.array_equal(out_w, out_b)
+    assert '"prefer-vector-width"="512"' in "".join(wide.inspect_llvm().values())
+    assert '"prefer-vector-width"' not in "".join(base.inspect_llvm().values())
+    if "+avx512f" in llvm.get_host_cpu_features().flatten().split(","):
+        assert "zmm" in "".join(wide.inspect_asm().values())
+    assert "_prefer_wide_vectors()" in inspect.getsource(_check_block.py_func)
