@@ -49,12 +49,14 @@ from kinematics.tripod import (
 
 from .dual import variables
 from .interval import Interval, IntervalType, has_nan, hull, lower, mid, upper
+from .paving import INNER, OUTSIDE, UNDECIDED
 
 __all__ = [
     "det_natural",
     "det_centred",
     "det_enclosure",
     "det_sign_enclosure",
+    "det_signed_test",
     "leg_natural",
     "leg_enclosures",
     "cosine_natural",
@@ -193,6 +195,78 @@ def det_sign_enclosure(z, psi, theta, r, R):
     return det_enclosure(z, psi, theta, r, R)
 
 
+@njit(cache=True)
+def _lower_meet(f, v):
+    """max(lower(f), v.lo), or v.lo if lower(f) is NaN: the lower bound of f ∩ v."""
+    a = lower(f)
+    return max(a, v.lo) if a == a else v.lo
+
+
+@njit(cache=True)
+def _upper_meet(f, v):
+    """min(upper(f), v.hi), or v.hi if upper(f) is NaN: the upper bound of f ∩ v."""
+    b = upper(f)
+    return min(b, v.hi) if b == b else v.hi
+
+
+def _det_signed_impl(z, psi, theta, r, R, sign, margin):  # pragma: no cover - typing stub
+    raise NotImplementedError
+
+
+@overload(_det_signed_impl, inline="always")
+def _ol_det_signed_impl(z, psi, theta, r, R, sign, margin):
+    if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
+
+        def impl_f(z, psi, theta, r, R, sign, margin):
+            v = det_natural(z, psi, theta, r, R) * sign
+            return OUTSIDE if v <= 0.0 else (INNER if v > margin else UNDECIDED)
+
+        return impl_f
+
+    def impl(z, psi, theta, r, R, sign, margin):
+        z = hull(z, z)
+        psi = hull(psi, psi)
+        theta = hull(theta, theta)
+        d = _det_dual(z, psi, theta, r, R)
+        z0, z1 = _baumann(z, d.d0)
+        p0, p1 = _baumann(psi, d.d1)
+        t0, t1 = _baumann(theta, d.d2)
+        lo = d.val.lo
+        hi = d.val.hi
+        # first the bound that can prove sign·det K <= 0 (the outside test)
+        if sign > 0.0:
+            fhi = _mean_value(_det_point(z1, p1, t1, r, R), d, z, psi, theta, z1, p1, t1)
+            hi = _upper_meet(fhi, d.val)
+        else:
+            flo = _mean_value(_det_point(z0, p0, t0, r, R), d, z, psi, theta, z0, p0, t0)
+            lo = _lower_meet(flo, d.val)
+        if upper(Interval(lo, hi) * sign) <= 0.0:
+            return OUTSIDE
+        if sign > 0.0:
+            flo = _mean_value(_det_point(z0, p0, t0, r, R), d, z, psi, theta, z0, p0, t0)
+            lo = _lower_meet(flo, d.val)
+        else:
+            fhi = _mean_value(_det_point(z1, p1, t1, r, R), d, z, psi, theta, z1, p1, t1)
+            hi = _upper_meet(fhi, d.val)
+        if lower(Interval(lo, hi) * sign) > margin:
+            return INNER
+        return UNDECIDED
+
+    return impl
+
+
+@njit(cache=True, error_model="numpy")
+def det_signed_test(z, psi, theta, r, R, sign, margin):
+    """OUTSIDE if sign·det K <= 0 on the whole box, INNER if sign·det K > margin on it,
+    else UNDECIDED (sign = ±1; z [m], ψ, θ [rad] Intervals, or floats: the point).
+
+    The same decision as testing ``det_enclosure(...) * sign``, but the Baumann bound that
+    can prove OUTSIDE is computed first and the other only if it does not (one point
+    evaluation less on boxes that are outside, most of the boxes tested at δ = 5 mm).
+    """
+    return _det_signed_impl(z, psi, theta, r, R, sign, margin)
+
+
 # ----------------------------------------------------------------------------------------
 # leg lengths
 # ----------------------------------------------------------------------------------------
@@ -237,35 +311,37 @@ def _legs_midpoint(z, psi, theta, r, R):
     )
 
 
-def _legs_impl(z, psi, theta, r, R):  # pragma: no cover - typing stub
+def _legs_impl(z, psi, theta, r, R, need):  # pragma: no cover - typing stub
     raise NotImplementedError
 
 
 @overload(_legs_impl, inline="always")
-def _ol_legs_impl(z, psi, theta, r, R):
+def _ol_legs_impl(z, psi, theta, r, R, need):
     if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
-        return lambda z, psi, theta, r, R: leg_natural(z, psi, theta, r, R)
+        return lambda z, psi, theta, r, R, need: leg_natural(z, psi, theta, r, R)
 
-    def impl(z, psi, theta, r, R):
+    def impl(z, psi, theta, r, R, need):
         z = hull(z, z)
         psi = hull(psi, psi)
         theta = hull(theta, theta)
         dz, dp, dt = variables(z, psi, theta)
         d = leg_natural(dz, dp, dt, r, R)
         return (
-            _leg_baumann(d[0], z, psi, theta, r, R, 0),
-            _leg_baumann(d[1], z, psi, theta, r, R, 1),
-            _leg_baumann(d[2], z, psi, theta, r, R, 2),
+            _leg_baumann(d[0], z, psi, theta, r, R, 0) if need & 1 else d[0].val,
+            _leg_baumann(d[1], z, psi, theta, r, R, 1) if need & 2 else d[1].val,
+            _leg_baumann(d[2], z, psi, theta, r, R, 2) if need & 4 else d[2].val,
         )
 
     return impl
 
 
 @njit(cache=True, error_model="numpy")
-def leg_enclosures(z, psi, theta, r, R):
+def leg_enclosures(z, psi, theta, r, R, need=7):
     """Enclosures of the leg lengths (l_1, l_2, l_3) [m] over the box (Intervals or
-    floats): Baumann-centred mean-value forms ∩ natural extensions. Floats: the values."""
-    return _legs_impl(z, psi, theta, r, R)
+    floats): Baumann-centred mean-value forms ∩ natural extensions; only for the legs whose
+    bit (1 << i) is set in ``need``, the natural extensions for the others. Floats: the
+    values."""
+    return _legs_impl(z, psi, theta, r, R, need)
 
 
 # ----------------------------------------------------------------------------------------
@@ -295,32 +371,34 @@ def _cosine_baumann(d, z, psi, theta, r, R, i, j):
     return _bounds_meet(d, flo, fhi)
 
 
-def _cosines_impl(z, psi, theta, r, R, i):  # pragma: no cover - typing stub
+def _cosines_impl(z, psi, theta, r, R, i, need):  # pragma: no cover - typing stub
     raise NotImplementedError
 
 
 @overload(_cosines_impl, inline="always")
-def _ol_cosines_impl(z, psi, theta, r, R, i):
+def _ol_cosines_impl(z, psi, theta, r, R, i, need):
     if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
-        return lambda z, psi, theta, r, R, i: cosine_natural(z, psi, theta, r, R, i)
+        return lambda z, psi, theta, r, R, i, need: cosine_natural(z, psi, theta, r, R, i)
 
-    def impl(z, psi, theta, r, R, i):
+    def impl(z, psi, theta, r, R, i, need):
         z = hull(z, z)
         psi = hull(psi, psi)
         theta = hull(theta, theta)
         dz, dp, dt = variables(z, psi, theta)
         d = cosine_natural(dz, dp, dt, r, R, i)
         return (
-            _cosine_baumann(d[0], z, psi, theta, r, R, i, 0),
-            _cosine_baumann(d[1], z, psi, theta, r, R, i, 1),
-            _cosine_baumann(d[2], z, psi, theta, r, R, i, 2),
+            _cosine_baumann(d[0], z, psi, theta, r, R, i, 0) if need & 1 else d[0].val,
+            _cosine_baumann(d[1], z, psi, theta, r, R, i, 1) if need & 2 else d[1].val,
+            _cosine_baumann(d[2], z, psi, theta, r, R, i, 2) if need & 4 else d[2].val,
         )
 
     return impl
 
 
 @njit(cache=True, error_model="numpy")
-def cosine_enclosures(z, psi, theta, r, R, i):
+def cosine_enclosures(z, psi, theta, r, R, i, need=7):
     """Enclosures of cos β_i^(1..3) at joint E_i (i = 0..2) over the box (Intervals or
-    floats): Baumann-centred mean-value forms ∩ natural extensions. Floats: the values."""
-    return _cosines_impl(z, psi, theta, r, R, i)
+    floats): Baumann-centred mean-value forms ∩ natural extensions for the angles whose bit
+    (1 << j) is set in ``need``, the natural extensions for the others. Floats: the
+    values."""
+    return _cosines_impl(z, psi, theta, r, R, i, need)

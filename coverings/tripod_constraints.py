@@ -38,7 +38,7 @@ from kinematics.tripod import (
     rotation_from_sincos,
 )
 
-from .centred import cosine_enclosures, det_enclosure, leg_enclosures
+from .centred import cosine_enclosures, det_signed_test, leg_enclosures
 from .interval import Interval, lower, upper, width
 from .paving import INNER, OUTSIDE, UNDECIDED
 
@@ -67,7 +67,8 @@ CONSTRAINT_NAMES = (
     P_DET_MARGIN,
     P_CENTRED,
     P_CENTRED_GROUPS,
-) = range(11)
+    P_DET_HOPELESS,
+) = range(12)
 CENTRED_GROUPS = {"legs": 1, "joint_angles": 2, "det": 4}
 
 #: Margins of the float point test (:func:`point_feasible`): far above the rounding error of
@@ -88,12 +89,15 @@ class TripodConstraints:
     # covering's final boxes (1.25·δ / angle_scale, set by coverings.workspace.cover_tripod)
     centred_width: float | None = None
     centred: tuple[str, ...] = ("legs", "joint_angles", "det")  # which constraints get them
+    # the centred det J form is skipped where the natural enclosure [a, b] of det K has
+    # |a + b| / (b - a) < det_hopeless (see classify_box; only speed depends on it)
+    det_hopeless: float = 0.1
 
     def packed(self, margins: bool = False) -> np.ndarray:
         """Parameter vector for the kernels; ``margins`` shrinks the feasible set by the
         point-test margins (for float evaluation at nodes)."""
         t = self.tripod
-        p = np.zeros(11)
+        p = np.zeros(12)
         p[P_r], p[P_R] = t.platform_radius, t.base_radius
         p[P_LMIN], p[P_LMAX] = t.leg_min, t.leg_max
         p[P_SIGN] = float(self.det_sign)
@@ -104,6 +108,7 @@ class TripodConstraints:
         if unknown:
             raise ValueError(f"centred: unknown group(s) {sorted(unknown)}")
         p[P_CENTRED_GROUPS] = float(sum(CENTRED_GROUPS[g] for g in set(self.centred)))
+        p[P_DET_HOPELESS] = self.det_hopeless
         if margins:
             p[P_LMIN] += LEG_MARGIN
             p[P_LMAX] -= LEG_MARGIN
@@ -183,15 +188,20 @@ def classify_box(z, psi, theta, p, todo):
             return OUTSIDE, BIT_DET
         if not lower(d) > p[P_DET_MARGIN]:
             if groups & 4:
-                d = det_enclosure(z, psi, theta, r, R) * sign
-                if upper(d) <= 0.0:
+                # |a + b| / (b - a) of the natural enclosure [a, b]: below det_hopeless the
+                # centred form (~3x tighter here) practically never decides (measured: none
+                # of 27 k such boxes at δ = 5 mm), so the box is boundary either way
+                if not abs(lower(d) + upper(d)) >= p[P_DET_HOPELESS] * (upper(d) - lower(d)):
+                    return UNDECIDED, undecided | BIT_DET
+                c = det_signed_test(z, psi, theta, r, R, sign, p[P_DET_MARGIN])
+                if c == OUTSIDE:
                     return OUTSIDE, BIT_DET
-                if not lower(d) > p[P_DET_MARGIN]:
+                if c != INNER:
                     return UNDECIDED, undecided | BIT_DET
             else:
                 undecided |= BIT_DET
     if groups & 1 and undecided & LEG_BITS:
-        le = leg_enclosures(z, psi, theta, r, R)
+        le = leg_enclosures(z, psi, theta, r, R, undecided & LEG_BITS)
         for i in range(3):
             if undecided & (BIT_LEG << i):
                 out, und = _test(le[i], lmin, lmax)
@@ -204,7 +214,7 @@ def classify_box(z, psi, theta, p, todo):
             bits = JOINT_BITS << (3 * i)
             if not undecided & bits:
                 continue
-            cc = cosine_enclosures(z, psi, theta, r, R, i)
+            cc = cosine_enclosures(z, psi, theta, r, R, i, (undecided & bits) >> (3 * i + 3))
             for j in range(3):
                 bit = BIT_BETA << (3 * i + j)
                 if undecided & bit:

@@ -29,10 +29,12 @@ from coverings.centred import (
     det_enclosure,
     det_natural,
     det_sign_enclosure,
+    det_signed_test,
     leg_enclosures,
     leg_natural,
 )
-from coverings.interval import Interval
+from coverings.interval import Interval, lower, upper
+from coverings.paving import INNER, OUTSIDE, UNDECIDED
 
 logger = logging.getLogger(__name__)
 
@@ -311,6 +313,84 @@ def test_degenerate_box_encloses_point():
     enc = _det(q, q)
     assert np.all(enc[0, :, 0] <= det[0]) and np.all(det[0] <= enc[0, :, 1])
     assert np.all(enc[0, :, 1] - enc[0, :, 0] < 1e-15)
+
+
+@njit(cache=True)
+def _signed_tests(lo, hi, sign, margin, out):
+    """out[b] = (det_signed_test, the same decision from det_enclosure(...) * sign)."""
+    for b in range(lo.shape[0]):
+        z = Interval(lo[b, 0], hi[b, 0])
+        p = Interval(lo[b, 1], hi[b, 1])
+        t = Interval(lo[b, 2], hi[b, 2])
+        out[b, 0] = det_signed_test(z, p, t, r, R, sign, margin)
+        d = det_enclosure(z, p, t, r, R) * sign
+        out[b, 1] = OUTSIDE if upper(d) <= 0.0 else (INNER if lower(d) > margin else UNDECIDED)
+
+
+@njit(cache=True)
+def _signed_points(q, sign, margin, out):
+    for n in range(q.shape[0]):
+        out[n] = det_signed_test(q[n, 0], q[n, 1], q[n, 2], r, R, sign, margin)
+
+
+@pytest.mark.parametrize("sign", [-1.0, 1.0])
+def test_det_signed_test_decides_as_the_enclosure(sampled, sign):
+    """The lazy one-sided test makes exactly the decisions of det_enclosure(...) * sign,
+    on boxes and at points (float path: the sign of the value)."""
+    lo, hi = sampled["lo"], sampled["hi"]
+    out = np.empty((lo.shape[0], 2), dtype=np.int64)
+    _signed_tests(lo, hi, sign, 1e-12, out)
+    assert np.array_equal(out[:, 0], out[:, 1])
+    assert all((out[:, 0] == c).sum() >= 100 for c in (OUTSIDE, INNER, UNDECIDED))
+    q = sampled["q"]
+    pts = np.empty(q.shape[0], dtype=np.int64)
+    _signed_points(q, sign, 1e-12, pts)
+    v = sampled["det"].ravel() * sign
+    expect = np.where(v <= 0.0, OUTSIDE, np.where(v > 1e-12, INNER, UNDECIDED))
+    assert np.array_equal(pts, expect)
+
+
+@njit(cache=True)
+def _selected(lo, hi, need, out_legs, out_cos):
+    """Selective enclosures: [b, 0] with mask ``need``, [b, 1] all centred, [b, 2] natural."""
+    for b in range(lo.shape[0]):
+        z = Interval(lo[b, 0], hi[b, 0])
+        p = Interval(lo[b, 1], hi[b, 1])
+        t = Interval(lo[b, 2], hi[b, 2])
+        encs = (leg_enclosures(z, p, t, r, R, need), leg_enclosures(z, p, t, r, R),
+                leg_natural(z, p, t, r, R))  # fmt: skip
+        for k in range(3):
+            for i in range(3):
+                out_legs[b, k, i, 0] = encs[k][i].lo
+                out_legs[b, k, i, 1] = encs[k][i].hi
+        for i in range(3):
+            cenc = (
+                cosine_enclosures(z, p, t, r, R, i, need),
+                cosine_enclosures(z, p, t, r, R, i),
+                cosine_natural(z, p, t, r, R, i),
+            )
+            for k in range(3):
+                for j in range(3):
+                    out_cos[b, k, i, j, 0] = cenc[k][j].lo
+                    out_cos[b, k, i, j, 1] = cenc[k][j].hi
+
+
+@pytest.mark.parametrize("need", [0, 1, 2, 4, 5, 6, 7])
+def test_selective_enclosures(sampled, need):
+    """Selected constraints (bit j of ``need``) get exactly the centred enclosure, the others
+    the natural extension (the Dual's value part: equal to the Interval one up to rounding)."""
+    lo, hi = sampled["lo"][:500], sampled["hi"][:500]
+    legs = np.empty((lo.shape[0], 3, 3, 2))
+    cos = np.empty((lo.shape[0], 3, 3, 3, 2))
+    _selected(lo, hi, need, legs, cos)
+    for j in range(3):
+        for got, full, nat in ((legs[:, 0, j], legs[:, 1, j], legs[:, 2, j]),
+                               (cos[:, 0, :, j], cos[:, 1, :, j], cos[:, 2, :, j])):  # fmt: skip
+            if need >> j & 1:
+                assert np.array_equal(got, full, equal_nan=True)
+            else:  # contains the centred one, and is the natural one up to rounding
+                assert np.all(got[..., 0] <= full[..., 0]) and np.all(full[..., 1] <= got[..., 1])
+                np.testing.assert_allclose(got, nat, rtol=1e-12, atol=1e-15)
 
 
 # ----------------------------------------------------------------------------------------
