@@ -57,6 +57,7 @@ __all__ = [
     "det_enclosure",
     "det_sign_enclosure",
     "det_signed_test",
+    "det_split_test",
     "leg_natural",
     "leg_enclosures",
     "cosine_natural",
@@ -265,6 +266,68 @@ def det_signed_test(z, psi, theta, r, R, sign, margin):
     evaluation less on boxes that are outside, most of the boxes tested at δ = 5 mm).
     """
     return _det_signed_impl(z, psi, theta, r, R, sign, margin)
+
+
+def _det_split_impl(z, psi, theta, r, R, sign, margin, n):  # pragma: no cover - stub
+    raise NotImplementedError
+
+
+@overload(_det_split_impl, inline="always")
+def _ol_det_split_impl(z, psi, theta, r, R, sign, margin, n):
+    if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
+
+        def impl_f(z, psi, theta, r, R, sign, margin, n):
+            return _det_signed_impl(z, psi, theta, r, R, sign, margin)
+
+        return impl_f
+
+    def impl(z, psi, theta, r, R, sign, margin, n):
+        z = hull(z, z)
+        psi = hull(psi, psi)
+        theta = hull(theta, theta)
+        pm = psi.lo + 0.5 * (psi.hi - psi.lo)  # any float in [lo, hi]: the halves cover it
+        tm = theta.lo + 0.5 * (theta.hi - theta.lo)
+        if n == 4:
+            parts = (
+                (Interval(psi.lo, pm), Interval(theta.lo, tm)),
+                (Interval(psi.lo, pm), Interval(tm, theta.hi)),
+                (Interval(pm, psi.hi), Interval(theta.lo, tm)),
+                (Interval(pm, psi.hi), Interval(tm, theta.hi)),
+            )
+        elif psi.hi - psi.lo >= theta.hi - theta.lo:
+            parts = ((Interval(psi.lo, pm), theta), (Interval(pm, psi.hi), theta), (psi, theta),
+                     (psi, theta))  # fmt: skip
+        else:
+            parts = ((psi, Interval(theta.lo, tm)), (psi, Interval(tm, theta.hi)), (psi, theta),
+                     (psi, theta))  # fmt: skip
+        n_out = 0
+        n_in = 0
+        for k in range(4 if n == 4 else 2):
+            d = det_natural(z, parts[k][0], parts[k][1], r, R) * sign
+            if upper(d) <= 0.0:
+                n_out += 1
+            elif lower(d) > margin:
+                n_in += 1
+            else:
+                return UNDECIDED
+        m = 4 if n == 4 else 2
+        if n_out == m:
+            return OUTSIDE
+        if n_in == m:
+            return INNER
+        return UNDECIDED  # det K changes sign in the box
+
+    return impl
+
+
+@njit(cache=True, error_model="numpy")
+def det_split_test(z, psi, theta, r, R, sign, margin, n):
+    """As :func:`det_signed_test`, from natural extensions on n = 2 halves (split across the
+    wider of ψ, θ) or n = 4 quarters (ψ and θ) of the box: ~2 and ~4 natural evaluations
+    instead of a centred form, and as decisive where the natural enclosure of the whole
+    box is far enough from 0 (see ``coverings.tripod_constraints.classify_box``).
+    UNDECIDED when a part is undecided or the parts disagree. Floats: the point value."""
+    return _det_split_impl(z, psi, theta, r, R, sign, margin, n)
 
 
 # ----------------------------------------------------------------------------------------

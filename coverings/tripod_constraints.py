@@ -38,7 +38,7 @@ from kinematics.tripod import (
     rotation_from_sincos,
 )
 
-from .centred import cosine_enclosures, det_signed_test, leg_enclosures
+from .centred import cosine_enclosures, det_signed_test, det_split_test, leg_enclosures
 from .interval import Interval, lower, upper, width
 from .paving import INNER, OUTSIDE, UNDECIDED
 
@@ -70,6 +70,11 @@ CONSTRAINT_NAMES = (
     P_DET_HOPELESS,
 ) = range(12)
 CENTRED_GROUPS = {"legs": 1, "joint_angles": 2, "det": 4}
+
+#: |a + b| / (b - a) of the natural det K enclosure [a, b] from which its natural extensions
+#: on 2 halves / 4 quarters of the box are tried before the centred form (speed only).
+SPLIT2_NEAR = 0.8
+SPLIT4_NEAR = 0.65
 
 #: Margins of the float point test (:func:`point_feasible`): far above the rounding error of
 #: the formulas (~1e-15 relative), so a point passing them is feasible for certain.
@@ -191,9 +196,20 @@ def classify_box(z, psi, theta, p, todo):
                 # |a + b| / (b - a) of the natural enclosure [a, b]: below det_hopeless the
                 # centred form (~3x tighter here) practically never decides (measured: none
                 # of 27 k such boxes at δ = 5 mm), so the box is boundary either way
-                if not abs(lower(d) + upper(d)) >= p[P_DET_HOPELESS] * (upper(d) - lower(d)):
+                near = abs(lower(d) + upper(d))
+                wd = upper(d) - lower(d)
+                if not near >= p[P_DET_HOPELESS] * wd:
                     return UNDECIDED, undecided | BIT_DET
-                c = det_signed_test(z, psi, theta, r, R, sign, p[P_DET_MARGIN])
+                # far from 0, natural extensions on halves / quarters decide as well, for a
+                # fraction of the cost (measured at δ = 5 mm: |a + b| / (b - a) ≥ 0.8:
+                # halves decide 80-100 %, ≥ 0.65: quarters 90-100 %)
+                c = UNDECIDED
+                if near >= SPLIT2_NEAR * wd:
+                    c = det_split_test(z, psi, theta, r, R, sign, p[P_DET_MARGIN], 2)
+                if c == UNDECIDED and near >= SPLIT4_NEAR * wd:
+                    c = det_split_test(z, psi, theta, r, R, sign, p[P_DET_MARGIN], 4)
+                if c == UNDECIDED:
+                    c = det_signed_test(z, psi, theta, r, R, sign, p[P_DET_MARGIN])
                 if c == OUTSIDE:
                     return OUTSIDE, BIT_DET
                 if c != INNER:
