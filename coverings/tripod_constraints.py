@@ -13,7 +13,12 @@ Each constraint is first enclosed by its natural interval extension; on small bo
 widths ≤ ``centred_width``) a constraint it leaves undecided is enclosed again by a
 mean-value (centred) form (:mod:`coverings.centred`), whose overestimation vanishes as the
 box shrinks — ~5x fewer boundary boxes at δ = 5 mm. On large boxes the centred forms cost
-more than they help.
+more than they help. For det J (the costliest form), the natural enclosure [a, b] picks
+the test: |a + b| / (b - a) < ``det_hopeless``: none (the centred form practically never
+decides there); ≥ 0.8 / ≥ 0.65: natural extensions on 2 halves / 4 quarters of the box
+first (a fraction of the cost, as decisive there); otherwise, or if they do not decide,
+the centred form, whose bound that can prove "outside" is computed first. These choices
+change only the work done, never what a decision means.
 
 Link intersections are *not* proven on boxes: like the paper, they are checked at the
 grid nodes of each box (:mod:`coverings.workspace`), and reported apart.
