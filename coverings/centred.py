@@ -294,7 +294,7 @@ def _ol_det_split_impl(z, psi, theta, r, R, sign, margin, n):
                 (Interval(pm, psi.hi), Interval(theta.lo, tm)),
                 (Interval(pm, psi.hi), Interval(tm, theta.hi)),
             )
-        elif psi.hi - psi.lo >= theta.hi - theta.lo:
+        elif psi.hi - psi.lo >= theta.hi - theta.lo:  # 2 parts (padded: one tuple type)
             parts = ((Interval(psi.lo, pm), theta), (Interval(pm, psi.hi), theta), (psi, theta),
                      (psi, theta))  # fmt: skip
         else:

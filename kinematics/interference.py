@@ -21,7 +21,9 @@ every other caller, so the functions it calls that are not IR-inlined
 :mod:`kinematics.sincos`) set ``fastmath=False`` explicitly: only this file's inlined
 loops are fused, and the coverings' results do not depend on which kernel was compiled
 first. Links of constant length (everything but the legs) use their squared length from
-the parameters.
+the parameters. The block kernel asks LLVM for 512-bit vectors (:func:`_prefer_wide_vectors`;
+AVX-512 CPUs only, ~17 % faster here, results bit-identical) and its blocks are scheduled
+dynamically over the threads.
 
 Everything is computed in the tripod's frame 1, where the turntable is axis-aligned: the
 four serial points are moved into it (cheaper than moving the eight tripod points out);
