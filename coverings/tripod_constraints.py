@@ -118,6 +118,8 @@ class TripodConstraints:
         if unknown:
             raise ValueError(f"centred: unknown group(s) {sorted(unknown)}")
         p[P_CENTRED_GROUPS] = float(sum(CENTRED_GROUPS[g] for g in set(self.centred)))
+        if not 0.0 <= self.det_hopeless <= 1.0:
+            raise ValueError(f"det_hopeless = {self.det_hopeless} (allowed: 0 to 1)")
         p[P_DET_HOPELESS] = self.det_hopeless
         if margins:
             p[P_LMIN] += LEG_MARGIN

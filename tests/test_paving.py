@@ -5,6 +5,7 @@ holds every feasible one."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -135,3 +136,30 @@ def test_centred_forms_are_sound_and_tighter():
     in_bnd = pc.contains(x, "boundary")
     assert not (in_inner & (codes == OUTSIDE)).any()
     assert not ((codes == INNER) & ~(in_inner | in_bnd)).any()
+
+
+def test_det_test_choice_changes_work_not_meaning():
+    """det_hopeless and the halves / quarters pre-tests only change which enclosure is
+    computed: with every det shortcut off (det_hopeless = 0) and with the default the
+    coverings are sound on the same sample, and det_hopeless outside [0, 1] is refused."""
+    scene = load_scene()
+    tp = dataclasses.replace(
+        scene.tripod, z_range=(0.30, 0.45), psi_range=(0.2, 0.7), theta_range=(-0.6, -0.1)
+    )
+    scene = dataclasses.replace(scene, tripod=tp)
+    lo, hi, _ = covering_box(scene)
+    x = lo + (hi - lo) * np.random.default_rng(12).random((60_000, 3))
+    results = []
+    for h in (0.0, 0.1, 1.0):
+        cons = TripodConstraints(tp, det_sign=-1, det_hopeless=h)
+        p = cover_tripod(scene, cons)
+        codes, _ = classify_points(cons, x)
+        in_inner = p.contains(x, "inner")
+        assert not (in_inner & (codes == OUTSIDE)).any()
+        assert not ((codes == INNER) & ~(in_inner | p.contains(x, "boundary"))).any()
+        results.append(p)
+    # 1.0: the centred det form is never tried on small boxes: more boundary
+    assert results[2].volume("boundary") > results[1].volume("boundary")
+    for bad in (-0.1, 1.5, math.nan):
+        with pytest.raises(ValueError, match="det_hopeless"):
+            TripodConstraints(tp, det_hopeless=bad).packed()
