@@ -32,6 +32,7 @@ obstacle boxes are axis-aligned in frame 0, so obstacle pairs use frame-0 copies
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 from dataclasses import dataclass
@@ -506,8 +507,10 @@ def check_batch(model: M.CellModel, q, *, threads: int | None = None) -> BatchRe
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
     try:
         # dynamic scheduling of the blocks: a thread slowed by other load does not hold up
-        # the call (static halves finish when the slower thread does)
-        with numba.parallel_chunksize(1):
+        # the call (static halves finish when the slower thread does); not worth its ~3 µs
+        # for a few chunks
+        dynamic = n > 4 * _CHUNK * numba.get_num_threads()
+        with numba.parallel_chunksize(1) if dynamic else contextlib.nullcontext():
             _check_kernel(
                 q, model.geom, model.radii, model.pairs, model.pair_kind, model.pair_class,
                 model.class_rsum, M.LINK_ENDPOINTS, model.link_length_sq, model.obstacles,
