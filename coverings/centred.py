@@ -23,7 +23,10 @@ cos β: natural 9, Baumann 1.27, 1.04, 1.00. Cost per box (µs): det natural 1.9
 
 All public functions are ``@njit``; the ``*_enclosure`` ones also accept floats (a point)
 and then return the float values, so generic code (``classify_box``) can call them for boxes
-and for points. NaN bounds mean "undecided", as for Interval. Soundness needs f smooth on
+and for points. ``det_signed_test`` and ``det_split_test`` return the decision for the
+sign condition on det J directly (OUTSIDE / INNER / UNDECIDED), computing only what it
+needs: the Baumann bound that can prove OUTSIDE first, or natural extensions on halves /
+quarters of the box. NaN bounds mean "undecided", as for Interval. Soundness needs f smooth on
 the box: det K and the legs are, away from ψ = 0, θ = ±180° (α undefined), where the Dual
 partials become infinite and the result falls back to the natural extension.
 

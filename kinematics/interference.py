@@ -67,8 +67,8 @@ class _WideVectorAttributes(ir.FunctionAttributes):
     def __bool__(self):
         return True
 
-    def _to_list(self, ret_type):
-        return super()._to_list(ret_type) + ['"prefer-vector-width"="512"']
+    def _to_list(self, *args, **kwargs):  # any llvmlite signature
+        return super()._to_list(*args, **kwargs) + ['"prefer-vector-width"="512"']
 
 
 @intrinsic
