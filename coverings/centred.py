@@ -157,6 +157,26 @@ def det_centred(z, psi, theta, r, R):
     return meet(d.val, _mean_value(_det_point(cz, cp, ct, r, R), d, z, psi, theta, cz, cp, ct))
 
 
+@njit(cache=True, error_model="numpy")
+def _det_baumann(z, psi, theta, r, R):
+    """The box as Intervals, det K as Dual[Interval] over it, and Baumann's centres (for
+    the lower bound, for the upper bound), each a (z, ψ, θ) tuple of floats."""
+    z = hull(z, z)
+    psi = hull(psi, psi)
+    theta = hull(theta, theta)
+    d = _det_dual(z, psi, theta, r, R)
+    z0, z1 = _baumann(z, d.d0)
+    p0, p1 = _baumann(psi, d.d1)
+    t0, t1 = _baumann(theta, d.d2)
+    return z, psi, theta, d, (z0, p0, t0), (z1, p1, t1)
+
+
+@njit(cache=True, error_model="numpy")
+def _det_form(d, z, psi, theta, c, r, R):
+    """Mean-value form of det K over the box, centred at c = (z, ψ, θ)."""
+    return _mean_value(_det_point(c[0], c[1], c[2], r, R), d, z, psi, theta, c[0], c[1], c[2])
+
+
 def _det_impl(z, psi, theta, r, R):  # pragma: no cover - typing stub
     raise NotImplementedError
 
@@ -167,15 +187,9 @@ def _ol_det_impl(z, psi, theta, r, R):
         return lambda z, psi, theta, r, R: det_natural(z, psi, theta, r, R)
 
     def impl(z, psi, theta, r, R):
-        z = hull(z, z)
-        psi = hull(psi, psi)
-        theta = hull(theta, theta)
-        d = _det_dual(z, psi, theta, r, R)
-        z0, z1 = _baumann(z, d.d0)
-        p0, p1 = _baumann(psi, d.d1)
-        t0, t1 = _baumann(theta, d.d2)
-        flo = _mean_value(_det_point(z0, p0, t0, r, R), d, z, psi, theta, z0, p0, t0)
-        fhi = _mean_value(_det_point(z1, p1, t1, r, R), d, z, psi, theta, z1, p1, t1)
+        z, psi, theta, d, c_lo, c_hi = _det_baumann(z, psi, theta, r, R)
+        flo = _det_form(d, z, psi, theta, c_lo, r, R)
+        fhi = _det_form(d, z, psi, theta, c_hi, r, R)
         return _bounds_meet(d, flo, fhi)
 
     return impl
@@ -228,30 +242,20 @@ def _ol_det_signed_impl(z, psi, theta, r, R, sign, margin):
         return impl_f
 
     def impl(z, psi, theta, r, R, sign, margin):
-        z = hull(z, z)
-        psi = hull(psi, psi)
-        theta = hull(theta, theta)
-        d = _det_dual(z, psi, theta, r, R)
-        z0, z1 = _baumann(z, d.d0)
-        p0, p1 = _baumann(psi, d.d1)
-        t0, t1 = _baumann(theta, d.d2)
+        z, psi, theta, d, c_lo, c_hi = _det_baumann(z, psi, theta, r, R)
         lo = d.val.lo
         hi = d.val.hi
-        # first the bound that can prove sign·det K <= 0 (the outside test)
+        # first the bound that can prove sign·det K <= 0 (the outside test), then the other
         if sign > 0.0:
-            fhi = _mean_value(_det_point(z1, p1, t1, r, R), d, z, psi, theta, z1, p1, t1)
-            hi = _upper_meet(fhi, d.val)
+            hi = _upper_meet(_det_form(d, z, psi, theta, c_hi, r, R), d.val)
         else:
-            flo = _mean_value(_det_point(z0, p0, t0, r, R), d, z, psi, theta, z0, p0, t0)
-            lo = _lower_meet(flo, d.val)
+            lo = _lower_meet(_det_form(d, z, psi, theta, c_lo, r, R), d.val)
         if upper(Interval(lo, hi) * sign) <= 0.0:
             return OUTSIDE
         if sign > 0.0:
-            flo = _mean_value(_det_point(z0, p0, t0, r, R), d, z, psi, theta, z0, p0, t0)
-            lo = _lower_meet(flo, d.val)
+            lo = _lower_meet(_det_form(d, z, psi, theta, c_lo, r, R), d.val)
         else:
-            fhi = _mean_value(_det_point(z1, p1, t1, r, R), d, z, psi, theta, z1, p1, t1)
-            hi = _upper_meet(fhi, d.val)
+            hi = _upper_meet(_det_form(d, z, psi, theta, c_hi, r, R), d.val)
         if lower(Interval(lo, hi) * sign) > margin:
             return INNER
         return UNDECIDED

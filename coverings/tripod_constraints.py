@@ -208,8 +208,9 @@ def classify_box(z, psi, theta, p, todo):
                 if not near >= p[P_DET_HOPELESS] * wd:
                     return UNDECIDED, undecided | BIT_DET
                 # far from 0, natural extensions on halves / quarters decide as well, for a
-                # fraction of the cost (measured at δ = 5 mm: |a + b| / (b - a) ≥ 0.8:
-                # halves decide 80-100 %, ≥ 0.65: quarters 90-100 %)
+                # fraction of the cost (measured at δ = 5 mm on the second-to-last level,
+                # where nearly all such boxes are: |a + b| / (b - a) ≥ 0.8: halves decide
+                # 82-100 %; ≥ 0.6: quarters 89-100 %; fewer on the last level)
                 c = UNDECIDED
                 if near >= SPLIT2_NEAR * wd:
                     c = det_split_test(z, psi, theta, r, R, sign, p[P_DET_MARGIN], 2)
