@@ -15,20 +15,22 @@ when L < 0 < U; when f is monotone in the variable the matching end points (then
 bound is exact up to rounding). One more point evaluation than the midpoint form
 (:func:`det_centred`), markedly tighter: see ``tests/test_centred.py``.
 
-Measured (tests/test_centred.py, boxes of angle width w, z width 0.1 m/rad · w): median
-width / sampled-range ratio of det K for w = 0.05, 0.025, 0.0125 rad: natural 11.6, 10.1,
-9.3; midpoint 3.7, 2.1, 1.5; Baumann 2.4, 1.2, 1.01. Legs: natural 3.1, Baumann 1.00;
-cos β: natural 9, Baumann 1.27, 1.04, 1.00. Cost per box (µs): det natural 1.9, midpoint
-17, Baumann 19; legs (all three) 0.6 vs 7.7; cos β (one joint) 0.7 vs 11.
+The formulas are the closed forms of :mod:`kinematics.tripod` (``det_k``, ``leg_length``,
+``joint_angle_cosines``). Measured (tests/test_centred.py, boxes of angle width w, z width
+0.1 m/rad · w): median width / sampled-range ratio of det K for w = 0.05, 0.025,
+0.0125 rad: natural 2.8, 2.75, 2.6; midpoint 1.6, 1.3, 1.14; Baumann 1.01, 1.00, 1.00.
+Legs: natural 1.6, Baumann 1.00; cos β: natural 2.8, Baumann 1.00. Cost per box (µs, one
+thread, w = 0.025): det natural 0.34, midpoint 2.4, Baumann 3.1; legs (all three) 0.39 vs
+4.1; cos β (one joint) 0.40 vs 5.9.
 
 All public functions are ``@njit``; the ``*_enclosure`` ones also accept floats (a point)
 and then return the float values, so generic code (``classify_box``) can call them for boxes
-and for points. ``det_signed_test`` and ``det_split_test`` return the decision for the
-sign condition on det J directly (OUTSIDE / INNER / UNDECIDED), computing only what it
-needs: the Baumann bound that can prove OUTSIDE first, or natural extensions on halves /
-quarters of the box. NaN bounds mean "undecided", as for Interval. Soundness needs f smooth on
-the box: det K and the legs are, away from ψ = 0, θ = ±180° (α undefined), where the Dual
-partials become infinite and the result falls back to the natural extension.
+and for points. ``det_signed_test`` returns the decision for the sign condition on det J
+directly (OUTSIDE / INNER / UNDECIDED), computing the Baumann bound that can prove OUTSIDE
+first and the other only if needed. NaN bounds mean "undecided", as for Interval.
+Soundness needs f smooth on the box: det K, the legs and the cosines are, away from
+cos ψ cos θ = -1 (ψ = 0, θ = ±180° or the reverse: α undefined), where the Dual partials
+become infinite and the result falls back to the natural extension.
 
 Cache note: Numba caches these functions by this file only; after editing
 ``coverings/dual.py`` or ``coverings/interval.py`` clear ``coverings/__pycache__``.
@@ -42,12 +44,9 @@ from numba import njit
 from numba.extending import overload
 
 from kinematics.tripod import (
-    det3,
-    jacobian_rows,
+    det_k,
     joint_angle_cosines,
     leg_length,
-    platform_centre,
-    platform_rotation,
 )
 
 from .dual import variables
@@ -60,7 +59,6 @@ __all__ = [
     "det_enclosure",
     "det_sign_enclosure",
     "det_signed_test",
-    "det_split_test",
     "leg_natural",
     "leg_enclosures",
     "cosine_natural",
@@ -128,22 +126,22 @@ def _bounds_meet(d, flo, fhi):
 # ----------------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
 def det_natural(z, psi, theta, r, R):
-    """Natural extension of det K = det3(jacobian_rows(ψ, θ, z, r, R)) (sign(det K) =
+    """Natural extension of det K (:func:`kinematics.tripod.det_k`; sign(det K) =
     sign(det J)); the float value for float arguments."""
-    return det3(jacobian_rows(psi, theta, z, r, R))
+    return det_k(z, math.cos(psi), math.cos(theta), math.sin(theta), r, R)
 
 
 @njit(cache=True, error_model="numpy")
 def _det_point(z, psi, theta, r, R):
     """det K at the exact point (z, ψ, θ) (floats), enclosed by Interval arithmetic."""
-    return det3(jacobian_rows(Interval(psi), Interval(theta), Interval(z), r, R))
+    return det_natural(Interval(z), Interval(psi), Interval(theta), r, R)
 
 
 @njit(cache=True, error_model="numpy")
 def _det_dual(z, psi, theta, r, R):
     """det K as a Dual[Interval] over the box: natural extension and gradient enclosure."""
     dz, dp, dt = variables(z, psi, theta)
-    return det3(jacobian_rows(dp, dt, dz, r, R))
+    return det_natural(dz, dp, dt, r, R)
 
 
 @njit(cache=True, error_model="numpy")
@@ -197,7 +195,7 @@ def _ol_det_impl(z, psi, theta, r, R):
 
 @njit(cache=True, error_model="numpy")
 def det_enclosure(z, psi, theta, r, R):
-    """Enclosure of det K = det3(jacobian_rows(ψ, θ, z, r, R)) over the box z [m], ψ, θ
+    """Enclosure of det K (:func:`kinematics.tripod.det_k`) over the box z [m], ψ, θ
     [rad] (Intervals or floats): Baumann-centred mean-value form ∩ natural extension.
     All floats: the float value. sign(det K) = sign(det J)."""
     return _det_impl(z, psi, theta, r, R)
@@ -275,84 +273,29 @@ def det_signed_test(z, psi, theta, r, R, sign, margin):
     return _det_signed_impl(z, psi, theta, r, R, sign, margin)
 
 
-def _det_split_impl(z, psi, theta, r, R, sign, margin, n):  # pragma: no cover - stub
-    raise NotImplementedError
-
-
-@overload(_det_split_impl, inline="always")
-def _ol_det_split_impl(z, psi, theta, r, R, sign, margin, n):
-    if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
-
-        def impl_f(z, psi, theta, r, R, sign, margin, n):
-            return _det_signed_impl(z, psi, theta, r, R, sign, margin)
-
-        return impl_f
-
-    def impl(z, psi, theta, r, R, sign, margin, n):
-        z = hull(z, z)
-        psi = hull(psi, psi)
-        theta = hull(theta, theta)
-        pm = psi.lo + 0.5 * (psi.hi - psi.lo)  # any float in [lo, hi]: the halves cover it
-        tm = theta.lo + 0.5 * (theta.hi - theta.lo)
-        if n == 4:
-            parts = (
-                (Interval(psi.lo, pm), Interval(theta.lo, tm)),
-                (Interval(psi.lo, pm), Interval(tm, theta.hi)),
-                (Interval(pm, psi.hi), Interval(theta.lo, tm)),
-                (Interval(pm, psi.hi), Interval(tm, theta.hi)),
-            )
-        elif psi.hi - psi.lo >= theta.hi - theta.lo:  # 2 parts (padded: one tuple type)
-            parts = ((Interval(psi.lo, pm), theta), (Interval(pm, psi.hi), theta), (psi, theta),
-                     (psi, theta))  # fmt: skip
-        else:
-            parts = ((psi, Interval(theta.lo, tm)), (psi, Interval(tm, theta.hi)), (psi, theta),
-                     (psi, theta))  # fmt: skip
-        n_out = 0
-        n_in = 0
-        for k in range(4 if n == 4 else 2):
-            d = det_natural(z, parts[k][0], parts[k][1], r, R) * sign
-            if upper(d) <= 0.0:
-                n_out += 1
-            elif lower(d) > margin:
-                n_in += 1
-            else:
-                return UNDECIDED
-        m = 4 if n == 4 else 2
-        if n_out == m:
-            return OUTSIDE
-        if n_in == m:
-            return INNER
-        return UNDECIDED  # det K changes sign in the box
-
-    return impl
-
-
-@njit(cache=True, error_model="numpy")
-def det_split_test(z, psi, theta, r, R, sign, margin, n):
-    """As :func:`det_signed_test`, from natural extensions on n = 2 halves (split across the
-    wider of ψ, θ) or n = 4 quarters (ψ and θ) of the box: ~2 and ~4 natural evaluations
-    instead of a centred form, and as decisive where the natural enclosure of the whole
-    box is far enough from 0 (see ``coverings.tripod_constraints.classify_box``).
-    UNDECIDED when a part is undecided or the parts disagree. Floats: the point value."""
-    return _det_split_impl(z, psi, theta, r, R, sign, margin, n)
-
-
 # ----------------------------------------------------------------------------------------
 # leg lengths
 # ----------------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
 def leg_natural(z, psi, theta, r, R):
     """Natural extensions (float values for floats) of the leg lengths (l_1, l_2, l_3)."""
-    m = platform_rotation(psi, theta)
-    o = platform_centre(m, z, r)
-    return (leg_length(m, o, r, R, 0), leg_length(m, o, r, R, 1), leg_length(m, o, r, R, 2))
+    sp = math.sin(psi)
+    cp = math.cos(psi)
+    st = math.sin(theta)
+    ct = math.cos(theta)
+    return (
+        leg_length(z, sp, cp, st, ct, r, R, 0),
+        leg_length(z, sp, cp, st, ct, r, R, 1),
+        leg_length(z, sp, cp, st, ct, r, R, 2),
+    )
 
 
 @njit(cache=True, error_model="numpy")
 def _leg_point(z, psi, theta, r, R, i):
     """l_i at the exact point (z, ψ, θ) (floats), enclosed by Interval arithmetic."""
-    m = platform_rotation(Interval(psi), Interval(theta))
-    return leg_length(m, platform_centre(m, Interval(z), r), r, R, i)
+    p = Interval(psi)
+    t = Interval(theta)
+    return leg_length(Interval(z), math.sin(p), math.cos(p), math.sin(t), math.cos(t), r, R, i)
 
 
 @njit(cache=True, error_model="numpy")
@@ -421,8 +364,9 @@ def leg_enclosures(z, psi, theta, r, R, need=7):
 def cosine_natural(z, psi, theta, r, R, i):
     """Natural extensions (float values for floats) of cos β_i^(1..3) (eqs 29-32) at E_i,
     i = 0..2."""
-    m = platform_rotation(psi, theta)
-    return joint_angle_cosines(m, platform_centre(m, z, r), r, R, i)
+    return joint_angle_cosines(
+        z, math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta), r, R, i
+    )
 
 
 @njit(cache=True, error_model="numpy")

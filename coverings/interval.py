@@ -742,6 +742,9 @@ def _trig(a, shift):
     hi = a.hi
     if not (-_TRIG_MAX_ARG <= lo <= _TRIG_MAX_ARG and -_TRIG_MAX_ARG <= hi <= _TRIG_MAX_ARG):
         return Interval(-1.0, 1.0)
+    if lo == hi:  # a point: the widened libm value, within [-1, 1] (no extremum to add)
+        v = math.cos(lo) if shift == 0 else math.sin(lo)
+        return Interval(max(_widen_lo(v, LIBM_ULPS), -1.0), min(_widen_hi(v, LIBM_ULPS), 1.0))
     # 2 x / pi: error of fl(x / math.pi) < 1.4 ulp (pi/math.pi - 1 < 4e-17 plus rounding);
     # 4 ulp margin each side. Scaling by 2 is exact (|x| <= 1e15).
     u_lo = _widen_lo(2.0 * (lo / math.pi), 4)

@@ -9,16 +9,18 @@ Proven on each box (interval enclosures of the kinematics formulas of
 * the singularity condition, eqs (27)-(28): sign(det J) = the required sign, strictly
   (det J = 0 is singular) (bit 12).
 
-Each constraint is first enclosed by its natural interval extension; on small boxes (angle
-widths ≤ ``centred_width``) a constraint it leaves undecided is enclosed again by a
-mean-value (centred) form (:mod:`coverings.centred`), whose overestimation vanishes as the
-box shrinks — ~5x fewer boundary boxes at δ = 5 mm. On large boxes the centred forms cost
-more than they help. For det J (the costliest form), the natural enclosure [a, b] picks
-the test: |a + b| / (b - a) < ``det_hopeless``: none (the centred form practically never
-decides there); ≥ 0.8 / ≥ 0.65: natural extensions on 2 halves / 4 quarters of the box
-first (a fraction of the cost, as decisive there); otherwise, or if they do not decide,
-the centred form, whose bound that can prove "outside" is computed first. These choices
-change only the work done, never what a decision means.
+The formulas are the closed forms of :mod:`kinematics.tripod` (:func:`det_k`, and
+:func:`leg_length` / :func:`joint_angle_cosines` built on :func:`leg_plane`), in which each
+angle enters through a few sines and cosines, so their natural interval extensions are
+tight (det K on δ-sized boxes: ~2.7x the sampled range, where the determinant of the
+Jacobian rows gave ~10x). Each constraint is first enclosed by its natural extension; on
+small boxes (angle widths ≤ ``centred_width``) a constraint it leaves undecided is
+enclosed again by a mean-value (centred) form (:mod:`coverings.centred`), whose
+overestimation vanishes as the box shrinks — 2.4x fewer boundary boxes at δ = 5 mm. On
+large boxes the centred forms cost more than they help. For det J, the centred form is
+not tried where the natural enclosure [a, b] has |a + b| / (b - a) < ``det_hopeless``
+(it never decided there, measured), and its bound that can prove "outside" is computed
+first. These choices change only the work done, never what a decision means.
 
 Link intersections are *not* proven on boxes: like the paper, they are checked at the
 grid nodes of each box (:mod:`coverings.workspace`), and reported apart.
@@ -33,17 +35,9 @@ import numpy as np
 from numba import njit, prange
 
 from kinematics.params import TripodParams
-from kinematics.tripod import (
-    alpha_sincos,
-    det3,
-    jacobian_rows_from_frame,
-    joint_angle_cosines,
-    leg_length,
-    platform_centre,
-    rotation_from_sincos,
-)
+from kinematics.tripod import det_k, joint_angle_cosines, leg_length
 
-from .centred import cosine_enclosures, det_signed_test, det_split_test, leg_enclosures
+from .centred import cosine_enclosures, det_signed_test, leg_enclosures
 from .interval import Interval, lower, upper, width
 from .paving import INNER, OUTSIDE, UNDECIDED
 
@@ -76,11 +70,6 @@ CONSTRAINT_NAMES = (
 ) = range(12)
 CENTRED_GROUPS = {"legs": 1, "joint_angles": 2, "det": 4}
 
-#: |a + b| / (b - a) of the natural det K enclosure [a, b] from which its natural extensions
-#: on 2 halves / 4 quarters of the box are tried before the centred form (speed only).
-SPLIT2_NEAR = 0.8
-SPLIT4_NEAR = 0.65
-
 #: Margins of the float point test (:func:`point_feasible`): far above the rounding error of
 #: the formulas (~1e-15 relative), so a point passing them is feasible for certain.
 LEG_MARGIN = 1e-9  # m
@@ -101,7 +90,7 @@ class TripodConstraints:
     centred: tuple[str, ...] = ("legs", "joint_angles", "det")  # which constraints get them
     # the centred det J form is skipped where the natural enclosure [a, b] of det K has
     # |a + b| / (b - a) < det_hopeless (see classify_box; only speed depends on it)
-    det_hopeless: float = 0.1
+    det_hopeless: float = 0.2
 
     def packed(self, margins: bool = False) -> np.ndarray:
         """Parameter vector for the kernels; ``margins`` shrinks the feasible set by the
@@ -153,8 +142,9 @@ def classify_box(z, psi, theta, p, todo):
     point). Only the constraints whose bit is set in ``todo`` are evaluated.
 
     Order (cheap and decisive first): natural extensions of legs, joint angles, det J; then,
-    on small boxes, the centred forms of det J (if det J stays undecided the box is
-    boundary whatever the rest says, so nothing more is spent on it), legs, joint angles.
+    on small boxes, the centred forms of det J, legs, joint angles. A box whose det J stays
+    undecided cannot be inner but may still be proven outside by the others (at δ = 5 mm
+    that is 30 % of the boundary boxes an early exit would leave).
     """
     r = p[P_r]
     R = p[P_R]
@@ -168,13 +158,10 @@ def classify_box(z, psi, theta, p, todo):
     cp = math.cos(psi)
     st = math.sin(theta)
     ct = math.cos(theta)
-    sa, ca = alpha_sincos(sp, cp, st, ct)
-    m = rotation_from_sincos(sp, cp, st, ct, sa, ca)
-    o = platform_centre(m, z, r)
     undecided = 0
     for i in range(3):
         if todo & (BIT_LEG << i):
-            out, und = _test(leg_length(m, o, r, R, i), lmin, lmax)
+            out, und = _test(leg_length(z, sp, cp, st, ct, r, R, i), lmin, lmax)
             if out:
                 return OUTSIDE, BIT_LEG << i
             if und:
@@ -184,7 +171,7 @@ def classify_box(z, psi, theta, p, todo):
         for i in range(3):
             if not todo & (JOINT_BITS << (3 * i)):
                 continue
-            cb = joint_angle_cosines(m, o, r, R, i)
+            cb = joint_angle_cosines(z, sp, cp, st, ct, r, R, i)
             for j in range(3):
                 bit = BIT_BETA << (3 * i + j)
                 if todo & bit:
@@ -195,33 +182,23 @@ def classify_box(z, psi, theta, p, todo):
                         undecided |= bit
     sign = p[P_SIGN]
     if sign != 0.0 and todo & BIT_DET:
-        d = det3(jacobian_rows_from_frame(sp, cp, st, ct, sa, ca, m, o, r, R)) * sign
+        d = det_k(z, cp, ct, st, r, R) * sign
         if upper(d) <= 0.0:
             return OUTSIDE, BIT_DET
         if not lower(d) > p[P_DET_MARGIN]:
             if groups & 4:
                 # |a + b| / (b - a) of the natural enclosure [a, b]: below det_hopeless the
-                # centred form (~3x tighter here) practically never decides (measured: none
-                # of 27 k such boxes at δ = 5 mm), so the box is boundary either way
+                # centred form (~2.7x tighter here) practically never decides (measured at
+                # δ = 5 mm: none of the 11 k such boxes of the last two levels), so the box
+                # is boundary either way
                 near = abs(lower(d) + upper(d))
-                wd = upper(d) - lower(d)
-                if not near >= p[P_DET_HOPELESS] * wd:
-                    return UNDECIDED, undecided | BIT_DET
-                # far from 0, natural extensions on halves / quarters decide as well, for a
-                # fraction of the cost (measured at δ = 5 mm on the second-to-last level,
-                # where nearly all such boxes are: |a + b| / (b - a) ≥ 0.8: halves decide
-                # 82-100 %; ≥ 0.6: quarters 89-100 %; fewer on the last level)
                 c = UNDECIDED
-                if near >= SPLIT2_NEAR * wd:
-                    c = det_split_test(z, psi, theta, r, R, sign, p[P_DET_MARGIN], 2)
-                if c == UNDECIDED and near >= SPLIT4_NEAR * wd:
-                    c = det_split_test(z, psi, theta, r, R, sign, p[P_DET_MARGIN], 4)
-                if c == UNDECIDED:
+                if near >= p[P_DET_HOPELESS] * (upper(d) - lower(d)):
                     c = det_signed_test(z, psi, theta, r, R, sign, p[P_DET_MARGIN])
                 if c == OUTSIDE:
                     return OUTSIDE, BIT_DET
                 if c != INNER:
-                    return UNDECIDED, undecided | BIT_DET
+                    undecided |= BIT_DET
             else:
                 undecided |= BIT_DET
     if groups & 1 and undecided & LEG_BITS:

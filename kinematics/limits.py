@@ -16,12 +16,9 @@ from numba import njit, prange
 
 from .params import DEG, MM, TripodParams
 from .tripod import (
-    det3,
-    jacobian_rows,
+    det_k,
     joint_angle_cosines,
     leg_length,
-    platform_centre,
-    platform_rotation,
 )
 
 # flag bits
@@ -44,26 +41,28 @@ def _limits_kernel(q, r, R, lmin, lmax, cbmin, cbmax, sign, flags, legs, det, be
         z = q[n, 0]
         psi = q[n, 1]
         theta = q[n, 2]
-        m = platform_rotation(psi, theta)
-        o = platform_centre(m, z, r)
+        sp = math.sin(psi)
+        cp = math.cos(psi)
+        st = math.sin(theta)
+        ct = math.cos(theta)
         f = 0
         prod = 1.0
         for i in range(3):
-            li = leg_length(m, o, r, R, i)
+            li = leg_length(z, sp, cp, st, ct, r, R, i)
             legs[n, i] = li
             prod *= li
             if li < lmin:
                 f |= LEG_SHORT << i
             if li > lmax:
                 f |= LEG_LONG << i
-            cb = joint_angle_cosines(m, o, r, R, i)
+            cb = joint_angle_cosines(z, sp, cp, st, ct, r, R, i)
             for j in range(3):
                 c = min(max(cb[j], -1.0), 1.0)
                 beta[n, i, j] = math.acos(c)
                 # beta in [bmin, bmax]  <=>  cos(bmax) <= cos(beta) <= cos(bmin)
                 if not (cbmax <= cb[j] <= cbmin):
                     f |= JOINT_ANGLE << (3 * i + j)
-        d = det3(jacobian_rows(psi, theta, z, r, R)) / prod
+        d = det_k(z, cp, ct, st, r, R) / prod
         det[n] = d
         if not d * sign > 0.0:
             f |= DET_SIGN

@@ -112,18 +112,44 @@ def tool_point(m, o, h):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
-def leg_length(m, o, r, R, i):
-    """l_i, eqs (9), (14)-(16), written in the leg's own vertical plane.
+def leg_plane(z, sp, cp, st, ct, r, i):
+    """(ρ_i, z_Ei): E_i in the vertical plane of leg i, in closed form from z [m] and the
+    sines / cosines of ψ, θ.
 
     E_i always lies in the vertical plane through D_i and the Z1 axis (that is what eqs
-    (1)-(3) enforce), so l_i² = (ρ_i - R)² + z_Ei² with ρ_i = E_i·u_i the radial
-    coordinate: equal to the 3-D distance of eq. (9) and tighter in interval arithmetic.
+    (1)-(3) enforce), so E_i = ρ_i u_i + z_Ei Z1 with u_i the leg's radial direction. With
+    α eliminated (:func:`alpha_sincos`) and sin² = 1 - cos² reduced (computer algebra from
+    :func:`platform_joint`; equal to rounding, tests/test_tripod.py), u = cos ψ cos θ,
+    v = 1 + u, s = sin ψ sin θ:
+
+        ρ_1 = r (3u² - 4cos²ψ + 2u + 3) / (2v),   z_E1 = z - r cosψ sinθ,
+        ρ_2,3 = r cosψ (cosψ + cosθ ∓ √3 s) / v,   z_E2,3 = z + r/2 (cosψ sinθ ± √3 sinψ).
+
+    Each angle enters a few times instead of through every entry of M and O, so interval
+    extensions over a box are much tighter.
+    """
+    u = cp * ct
+    v = 1.0 + u
+    cs = cp * st
+    if i == 0:
+        return (r * (3.0 * u**2 - 4.0 * cp**2 + 2.0 * u + 3.0) / (2.0 * v), z - r * cs)
+    sg = -1.0 if i == 1 else 1.0  # the ∓ / ± of legs 2 and 3
+    return (
+        r * cp * (cp + ct + (sg * SQRT3) * (sp * st)) / v,
+        z + (0.5 * r) * (cs - (sg * SQRT3) * sp),
+    )
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def leg_length(z, sp, cp, st, ct, r, R, i):
+    """l_i, eqs (9), (14)-(16), written in the leg's own plane: l_i² = (ρ_i - R)² + z_Ei²
+    (:func:`leg_plane`), equal to the 3-D distance |E_i D_i| of eq. (9).
+
     Typo fixed: eq. (16) prints the y term of l3 with "- √3/2 R"; D3 has y = -√3/2 R, so
     it is "+ √3/2 R" (eq. 14 already drops l1's y term, which vanishes).
     """
-    e = platform_joint(m, o, r, i)
-    rho = e[0] * LEG_DIRS[i][0] + e[1] * LEG_DIRS[i][1]
-    return math.sqrt((rho - R) ** 2 + e[2] ** 2)
+    e = leg_plane(z, sp, cp, st, ct, r, i)
+    return math.sqrt((e[0] - R) ** 2 + e[1] ** 2)
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -241,39 +267,86 @@ def det3(k):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
-def platform_vector(m, x, y):
-    """M·(x, y, 0): a vector of the platform plane (frame 2) expressed in frame 1."""
-    return (m[0] * x + m[1] * y, m[3] * x + m[4] * y, m[6] * x + m[7] * y)
+def det_k(z, cp, ct, st, r, R):
+    """det K = det3(jacobian_rows(ψ, θ, z, r, R)) in closed form, from z [m], cos ψ, cos θ,
+    sin θ (sign(det K) = sign(det J); det J = det K / (l1 l2 l3)).
+
+    Derived by computer algebra from :func:`jacobian_rows` (α eliminated through
+    :func:`alpha_sincos`, sin² = 1 - cos² reduced; sin ψ drops out):
+    det K = 3√3 r²/16 · cos ψ · Q / v³ with u = cos ψ cos θ, v = 1 + u,
+    W = u² - 4 cos² ψ + 3 and the cubic in z
+
+        Q = -8 u v³ z³ - 4 cosψ sinθ v (2R + r + 3ru) W z² + 2 P z
+            + r cosψ sinθ v² (ru - 2R - r)(ru + 4R - 3r) W,
+        P = 4R v³ (1 - u)(2R - ru) + r²/2 (W³ + 3 W² (u² - 1) + 2u (u - 3)(u - 1) v³).
+
+    Equal to the determinant of the rows to rounding (tests/test_tripod.py). Each angle
+    enters through 3 quantities instead of the ~60 of the rows' determinant, so the
+    interval extension over a box is far tighter (and ~5x cheaper): the covering's det J
+    test. Singular where cos ψ = 0 (det K = 0) and undefined where v = 0.
+    """
+    u = cp * ct
+    v = 1.0 + u
+    w = u**2 - 4.0 * cp**2 + 3.0
+    v3 = v**3
+    p = 4.0 * R * v3 * (1.0 - u) * (2.0 * R - r * u) + (0.5 * r * r) * (
+        w**3 + 3.0 * w**2 * (u**2 - 1.0) + 2.0 * u * (u - 3.0) * (u - 1.0) * v3
+    )
+    cs = cp * st
+    q = (
+        -8.0 * u * v3 * z**3
+        - 4.0 * cs * v * (2.0 * R + r + 3.0 * r * u) * w * z**2
+        + 2.0 * p * z
+        + r * cs * v**2 * (r * u - 2.0 * R - r) * (r * u + 4.0 * R - 3.0 * r) * w
+    )
+    return (3.0 * SQRT3 / 16.0 * r * r) * cp * q / v3
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
-def joint_angle_cosines(m, o, r, R, i):
+def joint_angle_cosines(z, sp, cp, st, ct, r, R, i):
     """cos β_i^(1..3), eqs (29)-(32): angles at E_i between the leg E_i→D_i and
-    E_i→E_{i+1}, E_i→O, E_i→E_{i+2}.
+    E_i→E_{i+1}, E_i→O, E_i→E_{i+2}, from z [m] and the sines / cosines of ψ, θ.
 
     Typos fixed: the printed denominators are √3·R·l_i and R·l_i; the platform edge
-    |E_iE_j| is √3·r and |E_iO| is r, so they are √3·r·l_i and r·l_i. The platform vectors
-    E_i→E_j = M·(e_j - e_i) and E_i→O = -M·e_i are formed in frame 2 first (same values,
-    fewer operations, and no cancellation of O in interval arithmetic).
+    |E_iE_j| is √3·r and |E_iO| is r, so they are √3·r·l_i and r·l_i.
+    In the leg's plane (:func:`leg_plane`) E_i→D_i = (R - ρ_i) u_i - z_Ei Z1, so
+    cos β = ((R - ρ_i) h - z_Ei g) / (l_i |w|) with w = e_j - e_i, -e_i, e_k - e_i the
+    platform vectors in frame 2 over r (|w| = √3, 1, √3) and (h, g) = (u_i, Z1)·M w, in
+    closed form as in :func:`leg_plane` (computer algebra from eq. 6; tests/test_tripod.py
+    checks them against the 3-D vectors).
     """
-    e = platform_joint(m, o, r, i)
-    d = base_joint(R, i)
-    j = (i + 1) % 3
-    k = (i + 2) % 3
-    ux = d[0] - e[0]
-    uy = d[1] - e[1]
-    uz = d[2] - e[2]
-    li = math.sqrt(ux**2 + uy**2 + uz**2)
-    a = platform_vector(
-        m, r * (LEG_DIRS[j][0] - LEG_DIRS[i][0]), r * (LEG_DIRS[j][1] - LEG_DIRS[i][1])
-    )
-    b = platform_vector(m, -r * LEG_DIRS[i][0], -r * LEG_DIRS[i][1])
-    c = platform_vector(
-        m, r * (LEG_DIRS[k][0] - LEG_DIRS[i][0]), r * (LEG_DIRS[k][1] - LEG_DIRS[i][1])
-    )
-    c1 = (ux * a[0] + uy * a[1] + uz * a[2]) / (li * (SQRT3 * r))
-    c2 = (ux * b[0] + uy * b[1] + uz * b[2]) / (li * r)
-    c3 = (ux * c[0] + uy * c[1] + uz * c[2]) / (li * (SQRT3 * r))
+    u = cp * ct
+    v = 1.0 + u
+    cs = cp * st
+    s3 = SQRT3 * (sp * st)
+    e = leg_plane(z, sp, cp, st, ct, r, i)
+    dr = R - e[0]
+    ze = e[1]
+    li = math.sqrt(dr**2 + ze**2)
+    if i == 0:
+        k = 3.0 * cp**2 - 3.0 * u**2 - 3.0 * u - 3.0
+        ha = (k + cp * s3) / (2.0 * v)
+        hb = (cp**2 - u**2 - u - 1.0) / v
+        hc = (k - cp * s3) / (2.0 * v)
+        ga = 0.5 * (3.0 * cs + SQRT3 * sp)
+        gb = cs
+        gc = 0.5 * (3.0 * cs - SQRT3 * sp)
+    else:
+        sg = -1.0 if i == 1 else 1.0  # as in leg_plane
+        # toward the joint at the lower / higher angle (E_{i+1}, E_{i+2} swap between legs)
+        hx = -cp * (3.0 * cp + 3.0 * ct + sg * s3) / (2.0 * v)
+        gx = (sg * SQRT3) * sp
+        hy = -(3.0 * v**2 + (4.0 * sg) * cp * s3) / (4.0 * v)
+        gy = -0.5 * (3.0 * cs - (sg * SQRT3) * sp)
+        hb = -(u**2 + 2.0 * cp**2 + 4.0 * u + 1.0 + (2.0 * sg) * cp * s3) / (4.0 * v)
+        gb = -0.5 * (cs - (sg * SQRT3) * sp)
+        if i == 1:
+            ha, ga, hc, gc = hx, gx, hy, gy
+        else:
+            ha, ga, hc, gc = hy, gy, hx, gx
+    c1 = (dr * ha - ze * ga) / (li * SQRT3)
+    c2 = (dr * hb - ze * gb) / li
+    c3 = (dr * hc - ze * gc) / (li * SQRT3)
     return (c1, c2, c3)
 
 
@@ -328,17 +401,19 @@ def _legs_det_kernel(q, r, R, legs, det, cosb):
         z = q[n, 0]
         psi = q[n, 1]
         theta = q[n, 2]
-        m = platform_rotation(psi, theta)
-        o = platform_centre(m, z, r)
+        sp = math.sin(psi)
+        cp = math.cos(psi)
+        st = math.sin(theta)
+        ct = math.cos(theta)
         prod = 1.0
         for i in range(3):
-            li = leg_length(m, o, r, R, i)
+            li = leg_length(z, sp, cp, st, ct, r, R, i)
             legs[n, i] = li
             prod *= li
-            cb = joint_angle_cosines(m, o, r, R, i)
+            cb = joint_angle_cosines(z, sp, cp, st, ct, r, R, i)
             for j in range(3):
                 cosb[n, i, j] = cb[j]
-        det[n] = det3(jacobian_rows(psi, theta, z, r, R)) / prod
+        det[n] = det_k(z, cp, ct, st, r, R) / prod
 
 
 POINT_NAMES = ("D1", "D2", "D3", "E1", "E2", "E3", "O", "O'")

@@ -3,7 +3,7 @@
 * Dual[float] partials of every operation against complex-step derivatives (finite
   differences of 4th order for ``abs`` and ``atan2``), in every operand mode (Dual∘Dual,
   Dual∘float, float∘Dual, Dual∘int, int∘Dual, Dual∘Interval, Interval∘Dual);
-* the tripod formulas of ``kinematics.tripod`` (det3(jacobian_rows), jacobian_rows,
+* the tripod formulas of ``kinematics.tripod`` (det3(jacobian_rows), det_k, jacobian_rows,
   platform_rotation, leg_length, joint_angle_cosines, tool_point) compiled unchanged for
   Dual: values identical to the float evaluation, partials against 4th-order central
   differences (relative error < 1e-6);
@@ -27,6 +27,7 @@ from coverings.dual import Dual, constant, dual_float, dual_interval, partials, 
 from coverings.interval import Interval
 from kinematics.tripod import (
     det3,
+    det_k,
     jacobian_rows,
     joint_angle_cosines,
     leg_length,
@@ -510,7 +511,7 @@ def test_division_by_zero_box():
 # ----------------------------------------------------------------------------------------
 # The tripod formulas
 # ----------------------------------------------------------------------------------------
-N_OUT = 1 + 3 + 9 + 9 + 3 + 9  # det, legs, rotation, cos beta, tool point, K
+N_OUT = 2 + 3 + 9 + 9 + 3 + 9  # det (rows, closed form), legs, rotation, cos beta, tool, K
 
 
 @njit(cache=True, error_model="numpy")
@@ -519,13 +520,14 @@ def _tripod_outputs(z, psi, theta):
     m = platform_rotation(psi, theta)
     o = platform_centre(m, z, r)
     k = jacobian_rows(psi, theta, z, r, R)
-    c0 = joint_angle_cosines(m, o, r, R, 0)
-    c1 = joint_angle_cosines(m, o, r, R, 1)
-    c2 = joint_angle_cosines(m, o, r, R, 2)
+    sp, cp, st, ct = math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta)
+    c0 = joint_angle_cosines(z, sp, cp, st, ct, r, R, 0)
+    c1 = joint_angle_cosines(z, sp, cp, st, ct, r, R, 1)
+    c2 = joint_angle_cosines(z, sp, cp, st, ct, r, R, 2)
     t = tool_point(m, o, H)
     return (
-        (det3(k), leg_length(m, o, r, R, 0), leg_length(m, o, r, R, 1))
-        + (leg_length(m, o, r, R, 2),)
+        (det3(k), det_k(z, cp, ct, st, r, R), leg_length(z, sp, cp, st, ct, r, R, 0))
+        + (leg_length(z, sp, cp, st, ct, r, R, 1), leg_length(z, sp, cp, st, ct, r, R, 2))
         + m
         + c0
         + c1
@@ -610,7 +612,7 @@ def test_tripod_dual_float_against_finite_differences():
     worst = np.unravel_index(np.argmax(rel), rel.shape)
     assert rel[worst] < 1e-6, f"output {worst[1]} at q={q[worst[0]]}: rel. error {rel[worst]:.2e}"
     # partials w.r.t. z of the rotation vanish exactly (structural zeros)
-    assert np.all(grad[:, 4:13, 0] == 0.0)
+    assert np.all(grad[:, 5:14, 0] == 0.0)
 
 
 def test_tripod_dual_interval_encloses_dual_float():

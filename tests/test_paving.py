@@ -139,18 +139,18 @@ def test_centred_forms_are_sound_and_tighter():
 
 
 def test_det_test_choice_changes_work_not_meaning():
-    """det_hopeless and the halves / quarters pre-tests only change which enclosure is
-    computed: with every det shortcut off (det_hopeless = 0) and with the default the
-    coverings are sound on the same sample, and det_hopeless outside [0, 1] is refused."""
+    """det_hopeless only changes which enclosure is computed: with the shortcut off
+    (det_hopeless = 0), with the default and with 1 (no centred det form) the coverings are
+    sound on the same sample, and det_hopeless outside [0, 1] is refused."""
     scene = load_scene()
     tp = dataclasses.replace(
-        scene.tripod, z_range=(0.30, 0.45), psi_range=(0.2, 0.7), theta_range=(-0.6, -0.1)
+        scene.tripod, z_range=(0.30, 0.45), psi_range=(0.3, 0.9), theta_range=(0.1, 0.7)
     )
     scene = dataclasses.replace(scene, tripod=tp)
     lo, hi, _ = covering_box(scene)
     x = lo + (hi - lo) * np.random.default_rng(12).random((60_000, 3))
     results = []
-    for h in (0.0, 0.1, 1.0):
+    for h in (0.0, 0.2, 1.0):
         cons = TripodConstraints(tp, det_sign=-1, det_hopeless=h)
         p = cover_tripod(scene, cons)
         codes, _ = classify_points(cons, x)

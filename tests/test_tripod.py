@@ -21,10 +21,16 @@ from kinematics.params import DEG, MM
 from kinematics.tripod import (
     LEG_DIRS,
     alpha_derivatives,
+    det3,
+    det_k,
     frame1_transform,
     jacobian_rows,
+    leg_plane,
     legs_and_jacobian,
     platform_alpha,
+    platform_centre,
+    platform_joint,
+    platform_rotation,
     tripod_points,
 )
 
@@ -228,6 +234,45 @@ def test_det_against_finite_differences(poses):
     assert np.max(np.abs(det - np.linalg.det(jac)) / _hadamard(jac)) <= 1e-9
     outer = np.any(np.abs(q[:, 1:3]) > 90 * DEG, axis=1)
     assert outer.sum() > 1000  # the region past 90° is covered
+
+
+def _closed_vs_matrix(q, rr, RR):
+    """Largest |det_k - det3(jacobian_rows)| / (Hadamard bound of the rows + 1e-5 m³: both
+    round to ~1e-20 m³ where the bound is tiny), and largest |leg_plane - (E_i·u_i, E_i·Z1)|
+    with E_i from platform_joint, over poses q (n, >=3)."""
+    err_det = err_leg = 0.0
+    for z, psi, theta in q[:, :3]:
+        k = np.array(jacobian_rows(psi, theta, z, rr, RR)).reshape(3, 3)
+        closed = det_k(z, math.cos(psi), math.cos(theta), math.sin(theta), rr, RR)
+        scale = _hadamard(k[None])[0] + 1e-5
+        err_det = max(err_det, abs(closed - det3(tuple(k.ravel()))) / scale)
+        m = platform_rotation(psi, theta)
+        o = platform_centre(m, z, rr)
+        sc = (math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta))
+        for i in range(3):
+            e = platform_joint(m, o, rr, i)
+            want = (e[0] * LEG_DIRS[i][0] + e[1] * LEG_DIRS[i][1], e[2])
+            got = leg_plane(z, *sc, rr, i)
+            err_leg = max(err_leg, abs(got[0] - want[0]), abs(got[1] - want[1]))
+    return err_det, err_leg
+
+
+def test_closed_forms_equal_the_matrix_formulas(poses):
+    """det_k (det K in closed form) and leg_plane (E_i in its leg plane) against the rows'
+    determinant and platform_joint, |ψ|, |θ| <= 95°; the legs and cosines built on
+    leg_plane are checked against the naive matrix products above and below."""
+    err_det, err_leg = _closed_vs_matrix(poses[:20_000], r, R)
+    assert err_det <= 1e-14
+    assert err_leg <= 1e-15
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0.0, 0.7), st.floats(-95 * DEG, 95 * DEG), st.floats(-95 * DEG, 95 * DEG),
+       st.floats(0.02, 0.3), st.floats(0.05, 0.8))  # fmt: skip
+def test_hypothesis_closed_forms(z, psi, theta, rr, RR):
+    err_det, err_leg = _closed_vs_matrix(np.array([[z, psi, theta]]), rr, RR)
+    assert err_det <= 1e-14
+    assert err_leg <= 1e-15
 
 
 def test_alpha_derivatives_against_complex_step():

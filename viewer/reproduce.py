@@ -659,11 +659,12 @@ class Reproduction:
             rat, ratio_verdict(rat),
             "det J is the analytic determinant of ∂(l1,l2,l3)/∂(z,θ,ψ) (columns (z, θ, ψ) "
             "so that the home pose has det J < 0 as the paper's Fig. 8 says; see "
-            "kinematics/tripod.py::jacobian_rows). det J < 0 holds only at small platform "
+            "kinematics/tripod.py::jacobian_rows, and det_k for its closed form, which the "
+            "covering evaluates). det J < 0 holds only at small platform "
             f"tilts ({tilt_txt}), so our reduction from row 1 is much larger than the "
-            f"paper's (row 3r). Possible is loose: interval det J leaves "
-            f"{dn['stats']['boundary_boxes']} boxes undecided vs "
-            f"{dn['stats']['inner_boxes']} inner.",
+            f"paper's (row 3r). The gap between certain and possible comes from the boxes "
+            f"left undecided along det J = 0 and the other bounds: "
+            f"{dn['stats']['boundary_boxes']} boundary vs {dn['stats']['inner_boxes']} inner.",
             {"certain": dn["certain"], "possible": dn["possible"], "paper": PAPER["det_neg"]},
         ))  # fmt: skip
         red_c = 100 * (dn["certain"] / w90["certain"] - 1)
