@@ -60,9 +60,12 @@ __all__ = [
     "det_sign_enclosure",
     "det_signed_test",
     "leg_natural",
+    "centred_frame",
     "leg_enclosures",
+    "legs_in_frame",
     "cosine_natural",
     "cosine_enclosures",
+    "cosines_in_frame",
     "meet",
 ]
 
@@ -324,21 +327,56 @@ def _legs_midpoint(z, psi, theta, r, R):
     )
 
 
-def _legs_impl(z, psi, theta, r, R, need):  # pragma: no cover - typing stub
+def _frame_impl(z, psi, theta):  # pragma: no cover - typing stub
     raise NotImplementedError
 
 
-@overload(_legs_impl, inline="always")
-def _ol_legs_impl(z, psi, theta, r, R, need):
+@overload(_frame_impl, inline="always")
+def _ol_frame_impl(z, psi, theta):
     if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
-        return lambda z, psi, theta, r, R, need: leg_natural(z, psi, theta, r, R)
+        return lambda z, psi, theta: (
+            z, psi, theta, z, math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta)
+        )  # fmt: skip
 
-    def impl(z, psi, theta, r, R, need):
+    def impl(z, psi, theta):
         z = hull(z, z)
         psi = hull(psi, psi)
         theta = hull(theta, theta)
         dz, dp, dt = variables(z, psi, theta)
-        d = leg_natural(dz, dp, dt, r, R)
+        return (z, psi, theta, dz, math.sin(dp), math.cos(dp), math.sin(dt), math.cos(dt))
+
+    return impl
+
+
+@njit(cache=True, error_model="numpy")
+def centred_frame(z, psi, theta):
+    """What the centred forms of one box share: the box (z [m], ψ, θ [rad] Intervals) and
+    the Dual[Interval] seed z with sin/cos of ψ, θ over it, as (z, ψ, θ, z, sin ψ, cos ψ,
+    sin θ, cos θ); for floats (a point) the floats. Computed once per box for the legs and
+    the three joints (:func:`legs_in_frame`, :func:`cosines_in_frame`)."""
+    return _frame_impl(z, psi, theta)
+
+
+def _legs_impl(f, r, R, need):  # pragma: no cover - typing stub
+    raise NotImplementedError
+
+
+@overload(_legs_impl, inline="always")
+def _ol_legs_impl(f, r, R, need):
+    if not isinstance(f[0], IntervalType):
+        return lambda f, r, R, need: (
+            leg_length(f[3], f[4], f[5], f[6], f[7], r, R, 0),
+            leg_length(f[3], f[4], f[5], f[6], f[7], r, R, 1),
+            leg_length(f[3], f[4], f[5], f[6], f[7], r, R, 2),
+        )  # fmt: skip
+
+    def impl(f, r, R, need):
+        z, psi, theta = f[0], f[1], f[2]
+        d = (
+            leg_length(f[3], f[4], f[5], f[6], f[7], r, R, 0),
+            leg_length(f[3], f[4], f[5], f[6], f[7], r, R, 1),
+            leg_length(f[3], f[4], f[5], f[6], f[7], r, R, 2),
+        )
         return (
             _leg_baumann(d[0], z, psi, theta, r, R, 0) if need & 1 else d[0].val,
             _leg_baumann(d[1], z, psi, theta, r, R, 1) if need & 2 else d[1].val,
@@ -349,12 +387,18 @@ def _ol_legs_impl(z, psi, theta, r, R, need):
 
 
 @njit(cache=True, error_model="numpy")
+def legs_in_frame(frame, r, R, need=7):
+    """:func:`leg_enclosures` of the box of ``frame`` (:func:`centred_frame`)."""
+    return _legs_impl(frame, r, R, need)
+
+
+@njit(cache=True, error_model="numpy")
 def leg_enclosures(z, psi, theta, r, R, need=7):
     """Enclosures of the leg lengths (l_1, l_2, l_3) [m] over the box (Intervals or
     floats): Baumann-centred mean-value forms ∩ natural extensions; only for the legs whose
     bit (1 << i) is set in ``need``, the natural extensions for the others. Floats: the
     values."""
-    return _legs_impl(z, psi, theta, r, R, need)
+    return _legs_impl(centred_frame(z, psi, theta), r, R, need)
 
 
 # ----------------------------------------------------------------------------------------
@@ -385,21 +429,20 @@ def _cosine_baumann(d, z, psi, theta, r, R, i, j):
     return _bounds_meet(d, flo, fhi)
 
 
-def _cosines_impl(z, psi, theta, r, R, i, need):  # pragma: no cover - typing stub
+def _cosines_impl(f, r, R, i, need):  # pragma: no cover - typing stub
     raise NotImplementedError
 
 
 @overload(_cosines_impl, inline="always")
-def _ol_cosines_impl(z, psi, theta, r, R, i, need):
-    if not any(isinstance(t, IntervalType) for t in (z, psi, theta)):
-        return lambda z, psi, theta, r, R, i, need: cosine_natural(z, psi, theta, r, R, i)
+def _ol_cosines_impl(f, r, R, i, need):
+    if not isinstance(f[0], IntervalType):
+        return lambda f, r, R, i, need: joint_angle_cosines(
+            f[3], f[4], f[5], f[6], f[7], r, R, i
+        )  # fmt: skip
 
-    def impl(z, psi, theta, r, R, i, need):
-        z = hull(z, z)
-        psi = hull(psi, psi)
-        theta = hull(theta, theta)
-        dz, dp, dt = variables(z, psi, theta)
-        d = cosine_natural(dz, dp, dt, r, R, i)
+    def impl(f, r, R, i, need):
+        z, psi, theta = f[0], f[1], f[2]
+        d = joint_angle_cosines(f[3], f[4], f[5], f[6], f[7], r, R, i)
         return (
             _cosine_baumann(d[0], z, psi, theta, r, R, i, 0) if need & 1 else d[0].val,
             _cosine_baumann(d[1], z, psi, theta, r, R, i, 1) if need & 2 else d[1].val,
@@ -410,9 +453,15 @@ def _ol_cosines_impl(z, psi, theta, r, R, i, need):
 
 
 @njit(cache=True, error_model="numpy")
+def cosines_in_frame(frame, r, R, i, need=7):
+    """:func:`cosine_enclosures` of the box of ``frame`` (:func:`centred_frame`)."""
+    return _cosines_impl(frame, r, R, i, need)
+
+
+@njit(cache=True, error_model="numpy")
 def cosine_enclosures(z, psi, theta, r, R, i, need=7):
     """Enclosures of cos β_i^(1..3) at joint E_i (i = 0..2) over the box (Intervals or
     floats): Baumann-centred mean-value forms ∩ natural extensions for the angles whose bit
     (1 << j) is set in ``need``, the natural extensions for the others. Floats: the
     values."""
-    return _cosines_impl(z, psi, theta, r, R, i, need)
+    return _cosines_impl(centred_frame(z, psi, theta), r, R, i, need)

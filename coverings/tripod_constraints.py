@@ -16,7 +16,7 @@ tight (det K on δ-sized boxes: ~2.7x the sampled range, where the determinant o
 Jacobian rows gave ~10x). Each constraint is first enclosed by its natural extension; on
 small boxes (angle widths ≤ ``centred_width``) a constraint it leaves undecided is
 enclosed again by a mean-value (centred) form (:mod:`coverings.centred`), whose
-overestimation vanishes as the box shrinks — 2.4x fewer boundary boxes at δ = 5 mm. On
+overestimation vanishes as the box shrinks — 3.5x fewer boundary boxes at δ = 5 mm. On
 large boxes the centred forms cost more than they help. For det J, the centred form is
 not tried where the natural enclosure [a, b] has |a + b| / (b - a) < ``det_hopeless``
 (it never decided there, measured), and its bound that can prove "outside" is computed
@@ -37,7 +37,7 @@ from numba import njit, prange
 from kinematics.params import TripodParams
 from kinematics.tripod import det_k, joint_angle_cosines, leg_length
 
-from .centred import cosine_enclosures, det_signed_test, leg_enclosures
+from .centred import centred_frame, cosines_in_frame, det_signed_test, legs_in_frame
 from .interval import Interval, lower, upper, width
 from .paving import INNER, OUTSIDE, UNDECIDED
 
@@ -201,29 +201,31 @@ def classify_box(z, psi, theta, p, todo):
                     undecided |= BIT_DET
             else:
                 undecided |= BIT_DET
-    if groups & 1 and undecided & LEG_BITS:
-        le = leg_enclosures(z, psi, theta, r, R, undecided & LEG_BITS)
-        for i in range(3):
-            if undecided & (BIT_LEG << i):
-                out, und = _test(le[i], lmin, lmax)
-                if out:
-                    return OUTSIDE, BIT_LEG << i
-                if not und:
-                    undecided &= ~(BIT_LEG << i)
-    if groups & 2 and undecided & BETA_BITS:
-        for i in range(3):
-            bits = JOINT_BITS << (3 * i)
-            if not undecided & bits:
-                continue
-            cc = cosine_enclosures(z, psi, theta, r, R, i, (undecided & bits) >> (3 * i + 3))
-            for j in range(3):
-                bit = BIT_BETA << (3 * i + j)
-                if undecided & bit:
-                    out, und = _test(cc[j], cbmax, cbmin)
+    if (groups & 1 and undecided & LEG_BITS) or (groups & 2 and undecided & BETA_BITS):
+        frame = centred_frame(z, psi, theta)  # shared by the legs and the three joints
+        if groups & 1 and undecided & LEG_BITS:
+            le = legs_in_frame(frame, r, R, undecided & LEG_BITS)
+            for i in range(3):
+                if undecided & (BIT_LEG << i):
+                    out, und = _test(le[i], lmin, lmax)
                     if out:
-                        return OUTSIDE, bit
+                        return OUTSIDE, BIT_LEG << i
                     if not und:
-                        undecided &= ~bit
+                        undecided &= ~(BIT_LEG << i)
+        if groups & 2 and undecided & BETA_BITS:
+            for i in range(3):
+                bits = JOINT_BITS << (3 * i)
+                if not undecided & bits:
+                    continue
+                cc = cosines_in_frame(frame, r, R, i, (undecided & bits) >> (3 * i + 3))
+                for j in range(3):
+                    bit = BIT_BETA << (3 * i + j)
+                    if undecided & bit:
+                        out, und = _test(cc[j], cbmax, cbmin)
+                        if out:
+                            return OUTSIDE, bit
+                        if not und:
+                            undecided &= ~bit
     return (INNER if undecided == 0 else UNDECIDED), undecided
 
 
