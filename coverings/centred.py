@@ -45,6 +45,7 @@ from numba.extending import overload
 
 from kinematics.tripod import (
     det_k,
+    joint_angle_cosine,
     joint_angle_cosines,
     leg_length,
 )
@@ -65,6 +66,7 @@ __all__ = [
     "legs_in_frame",
     "cosine_natural",
     "cosine_enclosures",
+    "cosine_in_frame",
     "cosines_in_frame",
     "meet",
 ]
@@ -357,6 +359,16 @@ def centred_frame(z, psi, theta):
     return _frame_impl(z, psi, theta)
 
 
+@njit(cache=True, error_model="numpy")
+def _leg_in_frame(f, r, R, need, i):
+    """Leg i over the box of the frame f (Intervals): Baumann ∩ natural if bit i of
+    ``need`` is set (a Dual of this leg alone), else the natural extension."""
+    if need & (1 << i):
+        d = leg_length(f[3], f[4], f[5], f[6], f[7], r, R, i)
+        return _leg_baumann(d, f[0], f[1], f[2], r, R, i)
+    return leg_length(f[3].val, f[4].val, f[5].val, f[6].val, f[7].val, r, R, i)
+
+
 def _legs_impl(f, r, R, need):  # pragma: no cover - typing stub
     raise NotImplementedError
 
@@ -371,17 +383,8 @@ def _ol_legs_impl(f, r, R, need):
         )  # fmt: skip
 
     def impl(f, r, R, need):
-        z, psi, theta = f[0], f[1], f[2]
-        d = (
-            leg_length(f[3], f[4], f[5], f[6], f[7], r, R, 0),
-            leg_length(f[3], f[4], f[5], f[6], f[7], r, R, 1),
-            leg_length(f[3], f[4], f[5], f[6], f[7], r, R, 2),
-        )
-        return (
-            _leg_baumann(d[0], z, psi, theta, r, R, 0) if need & 1 else d[0].val,
-            _leg_baumann(d[1], z, psi, theta, r, R, 1) if need & 2 else d[1].val,
-            _leg_baumann(d[2], z, psi, theta, r, R, 2) if need & 4 else d[2].val,
-        )
+        return (_leg_in_frame(f, r, R, need, 0), _leg_in_frame(f, r, R, need, 1),
+                _leg_in_frame(f, r, R, need, 2))  # fmt: skip
 
     return impl
 
@@ -416,7 +419,11 @@ def cosine_natural(z, psi, theta, r, R, i):
 @njit(cache=True, error_model="numpy")
 def _cosine_point(z, psi, theta, r, R, i, j):
     """cos β_i^(j) at the exact point (z, ψ, θ) (floats), enclosed by Interval arithmetic."""
-    return cosine_natural(Interval(z), Interval(psi), Interval(theta), r, R, i)[j]
+    p = Interval(psi)
+    t = Interval(theta)
+    return joint_angle_cosine(
+        Interval(z), math.sin(p), math.cos(p), math.sin(t), math.cos(t), r, R, i, j
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -450,6 +457,29 @@ def _ol_cosines_impl(f, r, R, i, need):
         )
 
     return impl
+
+
+def _cosine_one_impl(f, r, R, i, j):  # pragma: no cover - typing stub
+    raise NotImplementedError
+
+
+@overload(_cosine_one_impl, inline="always")
+def _ol_cosine_one_impl(f, r, R, i, j):
+    if not isinstance(f[0], IntervalType):
+        return lambda f, r, R, i, j: joint_angle_cosine(f[3], f[4], f[5], f[6], f[7], r, R, i, j)
+
+    def impl(f, r, R, i, j):
+        d = joint_angle_cosine(f[3], f[4], f[5], f[6], f[7], r, R, i, j)
+        return _cosine_baumann(d, f[0], f[1], f[2], r, R, i, j)
+
+    return impl
+
+
+@njit(cache=True, error_model="numpy")
+def cosine_in_frame(frame, r, R, i, j):
+    """The Baumann-centred enclosure ∩ natural extension of cos β_i^(j+1) alone over the
+    box of ``frame`` (:func:`centred_frame`; floats: the value): the Dual of one cosine."""
+    return _cosine_one_impl(frame, r, R, i, j)
 
 
 @njit(cache=True, error_model="numpy")

@@ -303,6 +303,47 @@ def det_k(z, cp, ct, st, r, R):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
+def _leg_vector(z, sp, cp, st, ct, r, R, i):
+    """(R - ρ_i, z_Ei, l_i): E_i→D_i = (R - ρ_i) u_i - z_Ei Z1 in leg i's plane, its length."""
+    e = leg_plane(z, sp, cp, st, ct, r, i)
+    dr = R - e[0]
+    return dr, e[1], math.sqrt(dr**2 + e[1] ** 2)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
+def _platform_direction(sp, cp, ct, u, v, cs, s3, i, j):
+    """(h, g) = (u_i, Z1)·M w_j of the platform vector w_j = e_k - e_i (k = i+1, j = 0),
+    -e_i (j = 1), e_k - e_i (k = i+2, j = 2) over r, in closed form (computer algebra from
+    eq. 6); u = cosψ cosθ, v = 1 + u, cs = cosψ sinθ, s3 = √3 sinψ sinθ."""
+    if i == 0:
+        if j == 1:
+            return (cp**2 - u**2 - u - 1.0) / v, cs
+        k = 3.0 * cp**2 - 3.0 * u**2 - 3.0 * u - 3.0
+        if j == 0:
+            return (k + cp * s3) / (2.0 * v), 0.5 * (3.0 * cs + SQRT3 * sp)
+        return (k - cp * s3) / (2.0 * v), 0.5 * (3.0 * cs - SQRT3 * sp)
+    sg = -1.0 if i == 1 else 1.0  # as in leg_plane
+    if j == 1:
+        return (
+            -(u**2 + 2.0 * cp**2 + 4.0 * u + 1.0 + (2.0 * sg) * cp * s3) / (4.0 * v),
+            -0.5 * (cs - (sg * SQRT3) * sp),
+        )
+    # toward the joint at the lower / higher angle (E_{i+1}, E_{i+2} swap between legs)
+    if (j == 0) == (i == 1):
+        return -cp * (3.0 * cp + 3.0 * ct + sg * s3) / (2.0 * v), (sg * SQRT3) * sp
+    return -(3.0 * v**2 + (4.0 * sg) * cp * s3) / (4.0 * v), -0.5 * (3.0 * cs - (sg * SQRT3) * sp)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def joint_angle_cosine(z, sp, cp, st, ct, r, R, i, j):
+    """cos β_i^(j+1) alone (j = 0..2), as in :func:`joint_angle_cosines`."""
+    u = cp * ct
+    dr, ze, li = _leg_vector(z, sp, cp, st, ct, r, R, i)
+    h, g = _platform_direction(sp, cp, ct, u, 1.0 + u, cp * st, SQRT3 * (sp * st), i, j)
+    return (dr * h - ze * g) / (li if j == 1 else li * SQRT3)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
 def joint_angle_cosines(z, sp, cp, st, ct, r, R, i):
     """cos β_i^(1..3), eqs (29)-(32): angles at E_i between the leg E_i→D_i and
     E_i→E_{i+1}, E_i→O, E_i→E_{i+2}, from z [m] and the sines / cosines of ψ, θ.
@@ -312,38 +353,17 @@ def joint_angle_cosines(z, sp, cp, st, ct, r, R, i):
     In the leg's plane (:func:`leg_plane`) E_i→D_i = (R - ρ_i) u_i - z_Ei Z1, so
     cos β = ((R - ρ_i) h - z_Ei g) / (l_i |w|) with w = e_j - e_i, -e_i, e_k - e_i the
     platform vectors in frame 2 over r (|w| = √3, 1, √3) and (h, g) = (u_i, Z1)·M w, in
-    closed form as in :func:`leg_plane` (computer algebra from eq. 6; tests/test_tripod.py
-    checks them against the 3-D vectors).
+    closed form (:func:`_platform_direction`; tests/test_tripod.py checks the cosines
+    against the 3-D vectors).
     """
     u = cp * ct
     v = 1.0 + u
     cs = cp * st
     s3 = SQRT3 * (sp * st)
-    e = leg_plane(z, sp, cp, st, ct, r, i)
-    dr = R - e[0]
-    ze = e[1]
-    li = math.sqrt(dr**2 + ze**2)
-    if i == 0:
-        k = 3.0 * cp**2 - 3.0 * u**2 - 3.0 * u - 3.0
-        ha = (k + cp * s3) / (2.0 * v)
-        hb = (cp**2 - u**2 - u - 1.0) / v
-        hc = (k - cp * s3) / (2.0 * v)
-        ga = 0.5 * (3.0 * cs + SQRT3 * sp)
-        gb = cs
-        gc = 0.5 * (3.0 * cs - SQRT3 * sp)
-    else:
-        sg = -1.0 if i == 1 else 1.0  # as in leg_plane
-        # toward the joint at the lower / higher angle (E_{i+1}, E_{i+2} swap between legs)
-        hx = -cp * (3.0 * cp + 3.0 * ct + sg * s3) / (2.0 * v)
-        gx = (sg * SQRT3) * sp
-        hy = -(3.0 * v**2 + (4.0 * sg) * cp * s3) / (4.0 * v)
-        gy = -0.5 * (3.0 * cs - (sg * SQRT3) * sp)
-        hb = -(u**2 + 2.0 * cp**2 + 4.0 * u + 1.0 + (2.0 * sg) * cp * s3) / (4.0 * v)
-        gb = -0.5 * (cs - (sg * SQRT3) * sp)
-        if i == 1:
-            ha, ga, hc, gc = hx, gx, hy, gy
-        else:
-            ha, ga, hc, gc = hy, gy, hx, gx
+    dr, ze, li = _leg_vector(z, sp, cp, st, ct, r, R, i)
+    ha, ga = _platform_direction(sp, cp, ct, u, v, cs, s3, i, 0)
+    hb, gb = _platform_direction(sp, cp, ct, u, v, cs, s3, i, 1)
+    hc, gc = _platform_direction(sp, cp, ct, u, v, cs, s3, i, 2)
     c1 = (dr * ha - ze * ga) / (li * SQRT3)
     c2 = (dr * hb - ze * gb) / li
     c3 = (dr * hc - ze * gc) / (li * SQRT3)

@@ -23,7 +23,9 @@ from numba import njit
 
 from coverings.centred import (
     _legs_midpoint,
+    centred_frame,
     cosine_enclosures,
+    cosine_in_frame,
     cosine_natural,
     det_centred,
     det_enclosure,
@@ -391,6 +393,46 @@ def test_selective_enclosures(sampled, need):
             else:  # contains the centred one, and is the natural one up to rounding
                 assert np.all(got[..., 0] <= full[..., 0]) and np.all(full[..., 1] <= got[..., 1])
                 np.testing.assert_allclose(got, nat, rtol=1e-12, atol=1e-15)
+
+
+@njit(cache=True)
+def _single_cosines(lo, hi, out):
+    """out[b, i, j] = (cosine_in_frame - cosine_enclosures[j]) bounds on box b."""
+    for b in range(lo.shape[0]):
+        z = Interval(lo[b, 0], hi[b, 0])
+        p = Interval(lo[b, 1], hi[b, 1])
+        t = Interval(lo[b, 2], hi[b, 2])
+        f = centred_frame(z, p, t)
+        for i in range(3):
+            full = cosine_enclosures(z, p, t, r, R, i)
+            for j in range(3):
+                one = cosine_in_frame(f, r, R, i, j)
+                out[b, i, j, 0] = one.lo - full[j].lo
+                out[b, i, j, 1] = one.hi - full[j].hi
+
+
+@njit(cache=True)
+def _single_cosine_points(q, out):
+    for n in range(q.shape[0]):
+        f = centred_frame(q[n, 0], q[n, 1], q[n, 2])
+        for i in range(3):
+            full = cosine_natural(q[n, 0], q[n, 1], q[n, 2], r, R, i)
+            for j in range(3):
+                out[n, i, j] = cosine_in_frame(f, r, R, i, j) - full[j]
+
+
+def test_single_cosine_equals_the_joint_form(sampled):
+    """The one-angle form the covering uses when a single angle of a joint is undecided
+    (the Dual of that cosine alone) gives bit for bit the enclosure of the three-angle form,
+    and at points the float value."""
+    lo, hi = sampled["lo"][:2000], sampled["hi"][:2000]
+    out = np.empty((lo.shape[0], 3, 3, 2))
+    _single_cosines(lo, hi, out)
+    assert np.all(out == 0.0)
+    q = sampled["q"][:2000]
+    pts = np.empty((q.shape[0], 3, 3))
+    _single_cosine_points(q, pts)
+    assert np.all(pts == 0.0)
 
 
 # ----------------------------------------------------------------------------------------
