@@ -50,6 +50,7 @@ from kinematics.tripod import (
     platform_rotation,
     point_speed_bounds,
     tool_point,
+    tool_point_closed,
 )
 
 from .interval import Interval, lower, upper
@@ -185,9 +186,11 @@ def _mark_tool(nodes, use, r, h, mask, org, inv_d):
     for n in prange(nodes.shape[0]):
         if not use[n]:
             continue
-        m = platform_rotation(nodes[n, 1], nodes[n, 2])
-        o = platform_centre(m, nodes[n, 0], r)
-        p = tool_point(m, o, h)
+        psi = nodes[n, 1]
+        theta = nodes[n, 2]
+        p = tool_point_closed(
+            nodes[n, 0], math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta), r, h
+        )
         if not _mark(mask, org, inv_d, p[0], p[1], p[2]):
             lost += 1
     return lost
@@ -207,15 +210,17 @@ def _mark_tool_enclosures(lo, hi, step, r, h, mask, org, delta):
         for a in range(npsi):
             p0 = lo[b, 1] + a * wp
             psi = Interval(p0, hi[b, 1] if a == npsi - 1 else p0 + wp)
+            sp = math.sin(psi)
+            cp = math.cos(psi)
             for c in range(nth):
                 t0 = lo[b, 2] + c * wt
                 theta = Interval(t0, hi[b, 2] if c == nth - 1 else t0 + wt)
-                m = platform_rotation(psi, theta)
+                st = math.sin(theta)
+                ct = math.cos(theta)
                 for e in range(nz):
                     z0 = lo[b, 0] + e * wz
                     z = Interval(z0, hi[b, 0] if e == nz - 1 else z0 + wz)
-                    o = platform_centre(m, z, r)
-                    p = tool_point(m, o, h)
+                    p = tool_point_closed(z, sp, cp, st, ct, r, h)
                     i0 = np.int64(math.floor(lower(p[0]) / delta + 0.5)) - org[0]
                     i1 = np.int64(math.floor(upper(p[0]) / delta + 0.5)) - org[0]
                     j0 = np.int64(math.floor(lower(p[1]) / delta + 0.5)) - org[1]

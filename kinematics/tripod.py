@@ -112,6 +112,21 @@ def tool_point(m, o, h):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
+def tool_point_closed(z, sp, cp, st, ct, r, h):
+    """O' in frame 1 (:func:`tool_point`) in closed form from z [m] and the sines / cosines
+    of ψ, θ (α eliminated as in :func:`leg_plane`; equal to rounding, tests/test_tripod.py):
+    (r (1 - 2cos²ψ + u²) / (2v) + h cosψ sinθ, -r cosψ sinψ sinθ / v - h sinψ, z + h u),
+    u = cosψ cosθ, v = 1 + u. Tighter over boxes than through M: the covering's O' voxels."""
+    u = cp * ct
+    v = 1.0 + u
+    return (
+        r * (1.0 - 2.0 * cp**2 + u**2) / (2.0 * v) + h * (cp * st),
+        -(r * cp * (sp * st)) / v - h * sp,
+        z + h * u,
+    )
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
 def leg_plane(z, sp, cp, st, ct, r, i):
     """(ρ_i, z_Ei): E_i in the vertical plane of leg i, in closed form from z [m] and the
     sines / cosines of ψ, θ.

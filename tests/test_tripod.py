@@ -31,6 +31,8 @@ from kinematics.tripod import (
     platform_centre,
     platform_joint,
     platform_rotation,
+    tool_point,
+    tool_point_closed,
     tripod_points,
 )
 
@@ -254,13 +256,17 @@ def _closed_vs_matrix(q, rr, RR):
             want = (e[0] * LEG_DIRS[i][0] + e[1] * LEG_DIRS[i][1], e[2])
             got = leg_plane(z, *sc, rr, i)
             err_leg = max(err_leg, abs(got[0] - want[0]), abs(got[1] - want[1]))
+        # O' (its closed form takes the same h as r here: any length works)
+        want, got = tool_point(m, o, rr), tool_point_closed(z, *sc, rr, rr)
+        err_leg = max(err_leg, *(abs(g - w) for g, w in zip(got, want, strict=True)))
     return err_det, err_leg
 
 
 def test_closed_forms_equal_the_matrix_formulas(poses):
-    """det_k (det K in closed form) and leg_plane (E_i in its leg plane) against the rows'
-    determinant and platform_joint, |ψ|, |θ| <= 95°; the legs and cosines built on
-    leg_plane are checked against the naive matrix products above and below."""
+    """det_k (det K in closed form), leg_plane (E_i in its leg plane) and tool_point_closed
+    against the rows' determinant, platform_joint and tool_point, |ψ|, |θ| <= 95°; the legs
+    and cosines built on leg_plane are checked against the naive matrix products above and
+    below."""
     err_det, err_leg = _closed_vs_matrix(poses[:20_000], r, R)
     assert err_det <= 1e-14
     assert err_leg <= 1e-15
