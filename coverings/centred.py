@@ -20,8 +20,10 @@ The formulas are the closed forms of :mod:`kinematics.tripod` (``det_k``, ``leg_
 0.1 m/rad · w): median width / sampled-range ratio of det K for w = 0.05, 0.025,
 0.0125 rad: natural 2.8, 2.75, 2.6; midpoint 1.6, 1.3, 1.14; Baumann 1.01, 1.00, 1.00.
 Legs: natural 1.6, Baumann 1.00; cos β: natural 2.8, Baumann 1.00. Cost per box (µs, one
-thread, w = 0.025): det natural 0.34, midpoint 2.4, Baumann 3.1; legs (all three) 0.39 vs
-4.1; cos β (one joint) 0.40 vs 5.9.
+thread, w = 0.025): det natural 0.34, midpoint 2.4, Baumann 3.0; legs (all three) 0.39 vs
+3.9; cos β (one joint, all three angles) 0.41 vs 5.0. About half of a Baumann form is the
+Dual evaluation, so ``classify_box`` asks only for the undecided quantities (a Dual per
+leg, one for a joint's single undecided angle) and shares one :func:`centred_frame`.
 
 All public functions are ``@njit``; the ``*_enclosure`` ones also accept floats (a point)
 and then return the float values, so generic code (``classify_box``) can call them for boxes

@@ -195,8 +195,8 @@ def classify_box(z, psi, theta, p, todo):
             if groups & 4:
                 # |a + b| / (b - a) of the natural enclosure [a, b]: below det_hopeless the
                 # centred form (~2.7x tighter here) practically never decides (measured at
-                # δ = 5 mm: none of the 11 k such boxes of the last two levels), so the box
-                # is boundary either way
+                # δ = 5 mm: none of the 11.6 k such boxes of the last two levels), so det J
+                # stays undecided either way
                 near = abs(lower(d) + upper(d))
                 c = UNDECIDED
                 if near >= p[P_DET_HOPELESS] * (upper(d) - lower(d)):

@@ -5,6 +5,13 @@ All functions are *generic* ``@njit`` scalar code written with plain operators a
 for :class:`coverings.interval.Interval` arguments (the covering engine), so each formula
 exists exactly once. Keep them free of comparisons and branches on their arguments.
 
+Two forms exist for E_i and O': the paper's, through the rotation matrix M (eqs 6, 10-12;
+the points that are drawn and checked for interference), and closed forms in z and the
+sines / cosines of ψ, θ with α eliminated (:func:`leg_plane`, :func:`tool_point_closed`,
+and on them :func:`leg_length`, :func:`joint_angle_cosines`; :func:`det_k` for det K),
+which are what limits and coverings evaluate: equal to rounding (tests/test_tripod.py),
+far tighter in interval arithmetic.
+
 Conventions: SI; points are 3-tuples; frame 1 = tripod base frame (D_i in its z = 0
 plane), frame 2 = platform frame, frame 0 = cell frame (eq. 18). Corrections of the
 printed formulas are noted where they are made (see also README "Notes on the paper").

@@ -456,6 +456,32 @@ def test_mpmath_points(name):
     assert checked > 1000
 
 
+@pytest.mark.parametrize("name", ["sin", "cos"])
+def test_trig_of_points(name):
+    """Degenerate intervals (the Baumann centres of the centred forms) take a one-call path:
+    the widened libm value, clipped to [-1, 1]. It contains the exact value (mpmath) at
+    random points, at the floats next to k·π/2 (where the value is within an ulp of 0 or
+    ±1) and at large arguments, and is at most 2·LIBM_ULPS + 1 float steps wide."""
+    pytest.importorskip("mpmath")
+    rng = np.random.default_rng([SEED, 17, len(name)])
+    k = np.concatenate([np.arange(-8, 9), rng.integers(-(10**6), 10**6, 200)]).astype(float)
+    near = k * (math.pi / 2)
+    x = np.concatenate([
+        rng.uniform(-10, 10, 600), near, np.nextafter(near, np.inf), np.nextafter(near, -np.inf),
+        rng.uniform(-1e15, 1e15, 200), [0.0, -0.0, 1e-300, -5e-324],
+    ])  # fmt: skip
+    rlo, rhi = _iv_unary(U[name], x, x)
+    for v, lo, hi in zip(x, rlo, rhi):
+        assert ref.mp_inside(ref.mp_value(name, v), lo, hi), (name, v, lo, hi)
+        assert -1.0 <= lo <= hi <= 1.0
+        steps = 0
+        t = lo
+        while t < hi and steps <= 2 * LIBM_ULPS + 1:
+            t = np.nextafter(t, np.inf)
+            steps += 1
+        assert steps <= 2 * LIBM_ULPS + 1 or hi - lo <= 2e-300, (name, v, lo, hi)
+
+
 @pytest.mark.parametrize("name", ["add", "sub", "mul", "pow2", "pow3"])
 def test_mpmath_exact_corners(name):
     """Enclosures contain the exact (mpmath) values at the box corners, where the extremes
