@@ -272,6 +272,22 @@ def test_closed_forms_equal_the_matrix_formulas(poses):
     assert err_leg <= 1e-15
 
 
+def test_singular_on_psi_90():
+    """det_k's factor cos ψ: the rows' own determinant vanishes on the planes ψ = ±90°
+    (every z, θ), and changes sign across them at poses where Q does not vanish."""
+    rng = np.random.default_rng(SEED + 9)
+    for z, theta in zip(rng.uniform(0.05, 0.7, 300), rng.uniform(-1.6, 1.6, 300)):
+        for psi in (math.pi / 2, -math.pi / 2):
+            k = np.array(jacobian_rows(psi, theta, z, r, R)).reshape(3, 3)
+            assert abs(det3(tuple(k.ravel()))) <= 1e-14 * _hadamard(k[None])[0] + 1e-18
+        eps = 1e-4
+        below = det3(jacobian_rows(math.pi / 2 - eps, theta, z, r, R))
+        above = det3(jacobian_rows(math.pi / 2 + eps, theta, z, r, R))
+        q = det_k(z, math.cos(math.pi / 2 - eps), math.cos(theta), math.sin(theta), r, R)
+        if abs(q) > 1e-12:
+            assert below * above < 0
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.floats(0.0, 0.7), st.floats(-95 * DEG, 95 * DEG), st.floats(-95 * DEG, 95 * DEG),
        st.floats(0.02, 0.3), st.floats(0.05, 0.8))  # fmt: skip
