@@ -22,8 +22,8 @@ The formulas are the closed forms of :mod:`kinematics.tripod` (``det_k``, ``leg_
 Legs: natural 1.6, Baumann 1.00; cos β: natural 2.8, Baumann 1.00. Cost per box (µs, one
 thread, w = 0.025): det natural 0.34, midpoint 2.4, Baumann 3.0; legs (all three) 0.39 vs
 3.9; cos β (one joint, all three angles) 0.41 vs 5.0. About half of a Baumann form is the
-Dual evaluation, so ``classify_box`` asks only for the undecided quantities (a Dual per
-leg, one for a joint's single undecided angle) and shares one :func:`centred_frame`.
+Dual evaluation, so only the undecided quantities get one (a Dual per leg, one for a
+joint's single undecided angle), and ``classify_box`` shares one :func:`centred_frame`.
 
 All public functions are ``@njit``; the ``*_enclosure`` ones also accept floats (a point)
 and then return the float values, so generic code (``classify_box``) can call them for boxes
@@ -68,7 +68,6 @@ __all__ = [
     "legs_in_frame",
     "cosine_natural",
     "cosine_enclosures",
-    "cosine_in_frame",
     "cosines_in_frame",
     "meet",
 ]
@@ -451,6 +450,12 @@ def _ol_cosines_impl(f, r, R, i, need):
 
     def impl(f, r, R, i, need):
         z, psi, theta = f[0], f[1], f[2]
+        if need == 1 or need == 2 or need == 4:  # one angle: the Dual of that cosine alone
+            j = 0 if need == 1 else (1 if need == 2 else 2)
+            d = joint_angle_cosine(f[3], f[4], f[5], f[6], f[7], r, R, i, j)
+            c = _cosine_baumann(d, z, psi, theta, r, R, i, j)
+            nat = joint_angle_cosines(f[3].val, f[4].val, f[5].val, f[6].val, f[7].val, r, R, i)
+            return (c if j == 0 else nat[0], c if j == 1 else nat[1], c if j == 2 else nat[2])
         d = joint_angle_cosines(f[3], f[4], f[5], f[6], f[7], r, R, i)
         return (
             _cosine_baumann(d[0], z, psi, theta, r, R, i, 0) if need & 1 else d[0].val,
@@ -461,32 +466,10 @@ def _ol_cosines_impl(f, r, R, i, need):
     return impl
 
 
-def _cosine_one_impl(f, r, R, i, j):  # pragma: no cover - typing stub
-    raise NotImplementedError
-
-
-@overload(_cosine_one_impl, inline="always")
-def _ol_cosine_one_impl(f, r, R, i, j):
-    if not isinstance(f[0], IntervalType):
-        return lambda f, r, R, i, j: joint_angle_cosine(f[3], f[4], f[5], f[6], f[7], r, R, i, j)
-
-    def impl(f, r, R, i, j):
-        d = joint_angle_cosine(f[3], f[4], f[5], f[6], f[7], r, R, i, j)
-        return _cosine_baumann(d, f[0], f[1], f[2], r, R, i, j)
-
-    return impl
-
-
-@njit(cache=True, error_model="numpy")
-def cosine_in_frame(frame, r, R, i, j):
-    """The Baumann-centred enclosure ∩ natural extension of cos β_i^(j+1) alone over the
-    box of ``frame`` (:func:`centred_frame`; floats: the value): the Dual of one cosine."""
-    return _cosine_one_impl(frame, r, R, i, j)
-
-
 @njit(cache=True, error_model="numpy")
 def cosines_in_frame(frame, r, R, i, need=7):
-    """:func:`cosine_enclosures` of the box of ``frame`` (:func:`centred_frame`)."""
+    """:func:`cosine_enclosures` of the box of ``frame`` (:func:`centred_frame`). With a
+    single bit in ``need`` only that cosine's Dual is evaluated (the others: natural)."""
     return _cosines_impl(frame, r, R, i, need)
 
 

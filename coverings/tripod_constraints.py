@@ -39,7 +39,6 @@ from kinematics.tripod import det_k, joint_angle_cosines, leg_length
 
 from .centred import (
     centred_frame,
-    cosine_in_frame,
     cosines_in_frame,
     det_signed_test,
     legs_in_frame,
@@ -223,17 +222,7 @@ def classify_box(z, psi, theta, p, todo):
                 bits = JOINT_BITS << (3 * i)
                 if not undecided & bits:
                     continue
-                need = (undecided & bits) >> (3 * i + 3)
-                if need == 1 or need == 2 or need == 4:  # one angle: the Dual of it alone
-                    j = 0 if need == 1 else (1 if need == 2 else 2)
-                    bit = BIT_BETA << (3 * i + j)
-                    out, und = _test(cosine_in_frame(frame, r, R, i, j), cbmax, cbmin)
-                    if out:
-                        return OUTSIDE, bit
-                    if not und:
-                        undecided &= ~bit
-                    continue
-                cc = cosines_in_frame(frame, r, R, i, need)
+                cc = cosines_in_frame(frame, r, R, i, (undecided & bits) >> (3 * i + 3))
                 for j in range(3):
                     bit = BIT_BETA << (3 * i + j)
                     if undecided & bit:

@@ -220,15 +220,8 @@ def jacobian_rows_from_sincos(sp, cp, st, ct, z, r, R):
     """:func:`jacobian_rows` from sin/cos of ψ and θ (callers that already have them)."""
     sa, ca = alpha_sincos(sp, cp, st, ct)
     m = rotation_from_sincos(sp, cp, st, ct, sa, ca)
-    return jacobian_rows_from_frame(sp, cp, st, ct, sa, ca, m, platform_centre(m, z, r), r, R)
-
-
-@njit(cache=True, error_model="numpy", fastmath=False)
-def jacobian_rows_from_frame(sp, cp, st, ct, sa, ca, m, o, r, R):
-    """:func:`jacobian_rows` from sin/cos of ψ, θ, α, the rotation m
-    (:func:`rotation_from_sincos`) and the centre o (:func:`platform_centre`) — callers
-    that already have them. ∂M reuses the entries of m (the same expressions)."""
-    da = alpha_derivatives(sp, cp, st, ct)
+    o = platform_centre(m, z, r)
+    da = alpha_derivatives(sp, cp, st, ct)  # ∂M below reuses the entries of m
     ap = da[0]
     at = da[1]
     # ∂M/∂ψ, first two columns (the platform joints have no z component in frame 2)

@@ -25,8 +25,8 @@ from coverings.centred import (
     _legs_midpoint,
     centred_frame,
     cosine_enclosures,
-    cosine_in_frame,
     cosine_natural,
+    cosines_in_frame,
     det_centred,
     det_enclosure,
     det_natural,
@@ -397,7 +397,7 @@ def test_selective_enclosures(sampled, need):
 
 @njit(cache=True)
 def _single_cosines(lo, hi, out):
-    """out[b, i, j] = (cosine_in_frame - cosine_enclosures[j]) bounds on box b."""
+    """out[b, i, j] = (cosines_in_frame with only bit j - cosine_enclosures)[j] on box b."""
     for b in range(lo.shape[0]):
         z = Interval(lo[b, 0], hi[b, 0])
         p = Interval(lo[b, 1], hi[b, 1])
@@ -406,7 +406,7 @@ def _single_cosines(lo, hi, out):
         for i in range(3):
             full = cosine_enclosures(z, p, t, r, R, i)
             for j in range(3):
-                one = cosine_in_frame(f, r, R, i, j)
+                one = cosines_in_frame(f, r, R, i, 1 << j)[j]
                 out[b, i, j, 0] = one.lo - full[j].lo
                 out[b, i, j, 1] = one.hi - full[j].hi
 
@@ -418,7 +418,7 @@ def _single_cosine_points(q, out):
         for i in range(3):
             full = cosine_natural(q[n, 0], q[n, 1], q[n, 2], r, R, i)
             for j in range(3):
-                out[n, i, j] = cosine_in_frame(f, r, R, i, j) - full[j]
+                out[n, i, j] = cosines_in_frame(f, r, R, i, 1 << j)[j] - full[j]
 
 
 def test_single_cosine_equals_the_joint_form(sampled):
