@@ -25,11 +25,11 @@ import argparse
 import math
 import multiprocessing as mp
 import os
-import platform
 import time
 
 import _offpath  # noqa: F401  (first: bench/ must not shadow the packages)
 import numpy as np
+from _host import cpu_model, load_average
 
 PAPER_RATE = 1e6  # positions/s, paper Section 8
 PREFILTER_MARGIN = 1e-3  # m: a pair is skipped when its sphere bound exceeds this
@@ -59,17 +59,46 @@ def chunk_configurations(seed: int, index: int, n: int, serial) -> np.ndarray:
 # ours
 
 
-def time_check_batch(model, q: np.ndarray, threads: int | None, repeat: int) -> float:
-    """Best positions/s of ``check_batch`` over ``repeat`` runs."""
+def time_check_batch(model, q: np.ndarray, threads: int | None, repeat: int) -> tuple[float, float]:
+    """Best positions/s of ``check_batch`` over ``repeat`` runs, and the threads really
+    used in that run (process CPU time / wall time)."""
     from kinematics.interference import check_batch
 
     check_batch(model, q[:1000], threads=threads)  # compiled / loaded already; warm caches
-    best = math.inf
+    best, used = math.inf, 0.0
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         check_batch(model, q, threads=threads)
-        best = min(best, time.perf_counter() - t0)
-    return len(q) / best
+        dt = time.perf_counter() - t0
+        if dt < best:
+            best, used = dt, (time.process_time() - c0) / dt
+    return len(q) / best, used
+
+
+def wide_vector_status() -> str:
+    """Whether the block kernel's 512-bit vector request can take effect on this CPU: the
+    attribute is in the IR of a fresh compile, and it matters only with AVX-512."""
+    import llvmlite.binding as llvm
+    from numba import njit
+
+    from kinematics.interference import _prefer_wide_vectors
+
+    @njit(cache=False)
+    def probe(a):
+        _prefer_wide_vectors()
+        s = 0.0
+        for i in range(a.size):
+            s += a[i] * a[i]
+        return s
+
+    probe(np.ones(8))
+    in_ir = '"prefer-vector-width"="512"' in "".join(probe.inspect_llvm().values())
+    features = llvm.get_host_cpu_features()
+    avx512 = bool(features.get("avx512f", False))
+    zmm = "zmm" in "".join(probe.inspect_asm().values())
+    effect = "in effect (zmm registers)" if zmm else "no effect (no 512-bit registers used)"
+    return (f"512-bit vector attribute: {'in the IR' if in_ir else 'MISSING from the IR'}, "
+            f"CPU {'has' if avx512 else 'lacks'} AVX-512 -> {effect}")  # fmt: skip
 
 
 # ----------------------------------------------------------------------------------------
@@ -379,6 +408,7 @@ def main(argv=None) -> None:
         args.n, args.coal_n, args.coal_all_n, args.repeat = 20_000, 4_000, 1_000, 1
 
     import coal
+    import llvmlite
     import numba
 
     from kinematics.config import load_scene
@@ -401,14 +431,16 @@ def main(argv=None) -> None:
           f"{model.n_pairs - n_caps} capsule-box), link diameters {diam}")  # fmt: skip
     print("  configurations: z 0-700 mm, psi/theta +-95 deg, phi 0-90 deg, serial joints in "
           "limits, x_s/y_s +-600 mm, lambda +-180 deg")  # fmt: skip
-    print(f"  machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"load average {os.getloadavg()[0]:.2f}; numba {numba.__version__} "
-          f"({threads} threads), coal {coal.__version__}; seed {args.seed}")  # fmt: skip
+    print(f"  machine: {cpu_model()}, {os.cpu_count()} CPUs, load average before "
+          f"{load_average()}; numba {numba.__version__}, "
+          f"llvmlite {llvmlite.__version__}, numpy {np.__version__} ({threads} threads), "
+          f"coal {coal.__version__}; seed {args.seed}")  # fmt: skip
+    print(f"  {wide_vector_status()}")
     print(f"  kernel warm-up (compile or cache load): {t_warm:.1f} s")
     print()
 
-    ours1 = time_check_batch(model, q, 1, args.repeat)
-    oursn = time_check_batch(model, q, None, args.repeat)
+    ours1, used1 = time_check_batch(model, q, 1, args.repeat)
+    oursn, usedn = time_check_batch(model, q, None, args.repeat)
     coal_all = time_coal(model, q[: args.coal_all_n], prefilter=False)
     coal_pre = time_coal(model, q[: args.coal_all_n], prefilter=True)
     stats, wall = agreement_run(args.seed, args.coal_n, args.workers)
@@ -417,8 +449,8 @@ def main(argv=None) -> None:
     w = 46
     print(f"{'throughput (same run)':<{w}} {'positions/s':>12} {'vs paper':>9} {'ours/this':>10}")
     rows = [
-        (f"check_batch, threads=1 (N = {args.n:,})", ours1, None),
-        (f"check_batch, {threads} threads (N = {args.n:,})", oursn, None),
+        (f"check_batch, threads=1 (N = {args.n:,}; used {used1:.2f})", ours1, None),
+        (f"check_batch, {threads} threads (N = {args.n:,}; used {usedn:.2f})", oursn, None),
         (f"coal, all pairs, 1 process (N = {args.coal_all_n:,})", coal_all, ours1),
         (f"coal, sphere prefilter, 1 process (N = {args.coal_all_n:,})", coal_pre, ours1),
         (
@@ -432,6 +464,8 @@ def main(argv=None) -> None:
         print(f"{name:<{w}} {rate:12.4g} {rate / PAPER_RATE:8.2f}x {ratio:>10}")
     print("  vs paper: ratio to the paper's 1e6 positions/s; ours/this: check_batch with the "
           "same number of cores divided by the row")  # fmt: skip
+    print("  used: threads really used in the timed run (process CPU time / wall time); "
+          f"threading layer {numba.threading_layer()}")  # fmt: skip
     print("  coal times include updating capsule lengths and transforms from Python "
           "(per-pair calls cross the Python/C++ boundary)")  # fmt: skip
     print()
@@ -471,6 +505,7 @@ def main(argv=None) -> None:
     print(f"  worker start-up {stats['startup']:.1f} s; agreement run {wall:.1f} s wall (coal "
           f"{stats['t_coal_wall']:.1f} s of it in the busiest worker, the rest our "
           "checks)")  # fmt: skip
+    print(f"  load average after {load_average()}")
 
 
 if __name__ == "__main__":

@@ -575,9 +575,13 @@ def _segments_kernel(q, g, ends, out):
                     out[i, L, e, j] = P0[ends[L, e], j, 0]
 
 
-def warm_up(model: M.CellModel) -> None:
-    """Compile (or load from cache) every kernel so the first real call does not stall."""
+def warm_up(model: M.CellModel, *, batch: bool = True) -> None:
+    """Compile (or load from cache) the kernels so the first real call does not stall:
+    ``check_detail`` and ``link_segments`` (one pose: what the viewer needs) and, with
+    ``batch``, the parallel ``check_batch`` kernel (about half of the compile time from an
+    empty cache; the viewer compiles it only when a trajectory is loaded)."""
     q = model.scene.pose.as_array()[None, :]
-    check_batch(model, q)
+    if batch:
+        check_batch(model, q)
     check_detail(model, q)
     link_segments(model, q)

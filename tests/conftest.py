@@ -43,3 +43,8 @@ def page(browser):
     ctx = browser.new_context(viewport=VIEWPORT)
     yield ctx.new_page()
     ctx.close()
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``suite_cache`` run last: they use the Numba cache the suite leaves."""
+    items.sort(key=lambda item: item.get_closest_marker("suite_cache") is not None)

@@ -151,7 +151,7 @@ class CellView:
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
         self.model = CellModel.from_scene(self.scene)
         t0 = time.perf_counter()
-        warm_up(self.model)
+        warm_up(self.model, batch=False)  # check_batch compiles with the first trajectory
         tripod_limits(self.scene.tripod, self.scene.pose.as_array()[None, :])
         log.debug("kernels ready in %.2f s", time.perf_counter() - t0)
         if isinstance(pose, str):
