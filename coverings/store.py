@@ -1,6 +1,18 @@
-"""Covering layers on disk: one ``.npz`` per layer, with schema, units, δ and the hash of the
-scene parameters it was computed from. Loading checks all of them and says what is stale
-or damaged. Never pickled (``allow_pickle=False``).
+"""Covering layers on disk: one ``.npz`` per layer, with schema, units, δ, the hash of the
+scene parameters it was computed from and a content hash (SHA-256 over the arrays and the
+metadata, :func:`content_hash`). Loading checks all of them and raises
+:class:`CoveringFileError` naming the file and saying which of three things is wrong:
+
+* **damaged** — the bytes cannot be decoded (truncated, flipped bytes in the compressed data,
+  zip members missing, a malformed array header or metadata);
+* **edited or damaged** — the file decodes but its content hash does not match (a hand-edited
+  field, shifted runs, an array or member replaced or added);
+* **stale** — the file is intact but was computed for other scene parameters, by another
+  version of the covering algorithm, or in an older file format (no content hash).
+
+The reader decodes the zip and ``.npy`` members itself (:func:`_read_members`: CRC-checked,
+sizes checked before any allocation, no pickle), so no corruption reaches the caller as
+another exception.
 
 A layer is a pair of voxel sets: *inner* voxels contain a point proven reachable (by a
 configuration from an inner box of the covering), *boundary* voxels contain only points of
@@ -12,8 +24,11 @@ arm's horizontal direction, z up, origin at A').
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 import logging
+import math
 import os
 import zipfile
 from dataclasses import dataclass, field
@@ -30,7 +45,8 @@ from .voxels import VoxelSet
 log = logging.getLogger(__name__)
 
 SCHEMA = "multirobot.layer"
-SCHEMA_VERSION = 1
+#: Version of the file format. 2: metadata carry ``content_sha256`` (version 1 had none).
+SCHEMA_VERSION = 2
 #: Version of the computation (covering, lattice, mapping). Bump it whenever a change of the
 #: code changes the voxels a layer would get, so shipped files are recognised as stale: the
 #: parameter hash alone cannot see code changes.
@@ -49,6 +65,13 @@ LAYERS: dict[str, tuple[str, tuple[str, ...]]] = {
 }
 
 _KEYS = ("xs", "x_ptr", "ys", "y_ptr", "runs")
+#: The arrays of a layer file besides ``meta``: ``inner_xs``, ..., ``boundary_runs`` (int64).
+_ARRAYS = tuple(f"{part}_{k}" for part in ("inner", "boundary") for k in _KEYS)
+#: Metadata key of the content hash (excluded from what it hashes).
+HASH_KEY = "content_sha256"
+#: Largest decompressed zip member read [bytes]; a header claiming more is damage.
+MAX_MEMBER_BYTES = 1 << 30
+_REGENERATE = "regenerate it with `multirobot covering`"
 
 
 class CoveringFileError(ValueError):
@@ -102,7 +125,11 @@ def save_layer(layer: Layer, path: str | os.PathLike, scene: Scene, **extra: Any
         raise ValueError(f"unknown layer {layer.name!r}; known: {sorted(LAYERS)}")
     if layer.inner.delta != layer.boundary.delta:
         raise ValueError("inner and boundary voxel sets must share δ")
+    if layer.frame != LAYERS[layer.name][0]:
+        raise ValueError(f"layer {layer.name!r} is in {LAYERS[layer.name][0]}, not {layer.frame}")
     meta = {
+        **layer.meta,  # first: a loaded layer's old schema/hash/counts never survive a save
+        **extra,
         "schema": SCHEMA,
         "schema_version": SCHEMA_VERSION,
         "layer": layer.name,
@@ -113,13 +140,14 @@ def save_layer(layer: Layer, path: str | os.PathLike, scene: Scene, **extra: Any
         "params_hash": layer_hash(scene, layer.name),
         "algorithm": ALGORITHM_VERSION,
         "counts": [layer.inner.count, layer.boundary.count],
-        **layer.meta,
-        **extra,
     }
     arrays: dict[str, np.ndarray] = {}
     for part, vox in (("inner", layer.inner), ("boundary", layer.boundary)):
         for k in _KEYS:
-            arrays[f"{part}_{k}"] = getattr(vox, k)
+            arrays[f"{part}_{k}"] = np.ascontiguousarray(getattr(vox, k), dtype="<i8")
+    meta.pop(HASH_KEY, None)
+    meta = json.loads(json.dumps(meta, allow_nan=False))  # the form load will see
+    meta[HASH_KEY] = content_hash(meta, arrays)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
@@ -129,58 +157,185 @@ def save_layer(layer: Layer, path: str | os.PathLike, scene: Scene, **extra: Any
     log.info("wrote %s (%d inner, %d boundary voxels)", path, *meta["counts"])
 
 
-def load_layer(path: str | os.PathLike, scene: Scene | None = None) -> Layer:
+def content_hash(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> str:
+    """SHA-256 (hex) of a canonical serialisation of a layer file's content: the metadata
+    without :data:`HASH_KEY` as sorted compact JSON, then each array in name order as its
+    name, dtype string, shape and C-order bytes; every piece length-prefixed."""
+    h = hashlib.sha256(b"multirobot.layer content\0")
+
+    def put(b: bytes) -> None:
+        h.update(len(b).to_bytes(8, "little"))
+        h.update(b)
+
+    body = {k: v for k, v in meta.items() if k != HASH_KEY}
+    put(json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False).encode())
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        put(json.dumps([name, a.dtype.str, list(a.shape)]).encode())
+        put(a.tobytes())
+    return h.hexdigest()
+
+
+class _Undecodable(Exception):
+    """Internal: the bytes of a layer file do not decode (reported as "damaged")."""
+
+
+def _parse_npy(raw: bytes, member: str) -> np.ndarray:
+    """One ``.npy`` member → array, with the data size checked against the header first."""
+    fp = io.BytesIO(raw)
+    version = np.lib.format.read_magic(fp)
+    if version == (1, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_1_0(fp)
+    elif version == (2, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_2_0(fp)
+    else:
+        raise _Undecodable(f"member {member!r}: .npy format version {version}")
+    if fortran or dtype.hasobject or any(n < 0 for n in shape):
+        raise _Undecodable(f"member {member!r}: header {dtype}, shape {shape}, fortran {fortran}")
+    nbytes = math.prod(shape) * dtype.itemsize
+    if len(raw) - fp.tell() != nbytes:
+        raise _Undecodable(
+            f"member {member!r}: {len(raw) - fp.tell()} data bytes, header says {nbytes}"
+        )
+    flat = np.frombuffer(raw, dtype=dtype, count=math.prod(shape), offset=fp.tell())
+    return flat.reshape(shape)
+
+
+def _read_members(path: Path) -> tuple[dict[str, np.ndarray], list[str]]:
+    """Decode a layer file's zip: (``meta`` and :data:`_ARRAYS` members present, as arrays;
+    names of any other members, not decoded). Member data are CRC-checked by zipfile and
+    sizes checked before any allocation. Raises :class:`CoveringFileError` ("damaged") if the
+    bytes do not decode — never another exception."""
+    ours = {f"{m}.npy" for m in ("meta", *_ARRAYS)}
+    try:
+        with zipfile.ZipFile(path) as zf:
+            infos = zf.infolist()
+            names = [i.filename for i in infos]
+            if len(set(names)) != len(names):
+                raise _Undecodable("duplicate zip members")
+            out: dict[str, np.ndarray] = {}
+            for info in infos:
+                if info.filename not in ours:
+                    continue
+                if info.file_size > MAX_MEMBER_BYTES:
+                    raise _Undecodable(f"member {info.filename!r}: {info.file_size} bytes")
+                out[info.filename[:-4]] = _parse_npy(zf.read(info), info.filename)
+    except Exception as exc:  # any failure to decode the bytes (zlib, zip, CRC, npy) is damage
+        why = str(exc) if isinstance(exc, _Undecodable) else f"{type(exc).__name__}: {exc}"
+        raise CoveringFileError(
+            f"{path}: damaged — cannot be decoded ({why}); {_REGENERATE}"
+        ) from exc
+    return out, sorted(set(names) - ours)
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"non-finite number {name} in metadata")
+
+
+def load_layer(
+    path: str | os.PathLike, scene: Scene | None = None, *, name: str | None = None
+) -> Layer:
     """Read a layer; with ``scene``, also check it was computed from the scene's current
-    parameters. Raises :class:`CoveringFileError` saying what is missing/damaged/stale."""
+    parameters; with ``name``, that it holds that layer. Raises :class:`CoveringFileError`
+    naming the file and saying it is missing, damaged, edited or damaged, or stale."""
     path = Path(path)
     if not path.exists():
         raise CoveringFileError(f"{path}: missing")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise CoveringFileError(f"{path}: damaged ({exc})") from exc
+    data, others = _read_members(path)
     if "meta" not in data:
-        raise CoveringFileError(f"{path}: damaged (no metadata)")
+        raise CoveringFileError(f"{path}: damaged — no metadata; {_REGENERATE}")
+    if data["meta"].shape != () or data["meta"].dtype.kind != "U":
+        raise CoveringFileError(
+            f"{path}: damaged — metadata is {data['meta'].dtype} {data['meta'].shape}"
+        )
     try:
-        meta = json.loads(str(data["meta"]))
-    except json.JSONDecodeError as exc:
-        raise CoveringFileError(f"{path}: damaged metadata ({exc})") from exc
+        meta = json.loads(str(data["meta"][()]), parse_constant=_reject_constant)
+    except (ValueError, RecursionError) as exc:
+        raise CoveringFileError(f"{path}: damaged metadata ({exc}); {_REGENERATE}") from exc
+    if not isinstance(meta, dict):
+        raise CoveringFileError(f"{path}: damaged metadata (not a JSON object)")
+    stored = meta.get(HASH_KEY)
+    if stored is None:
+        if meta.get("schema") != SCHEMA:
+            raise CoveringFileError(
+                f"{path}: not a layer file (schema {meta.get('schema')!r}, no content hash) — "
+                f"another program's file, or edited or damaged"
+            )
+        if isinstance(meta.get("schema_version"), int) and meta["schema_version"] < 2:
+            raise CoveringFileError(
+                f"{path}: stale — layer file format version {meta['schema_version']} (without "
+                f"content hash), this program reads version {SCHEMA_VERSION}; {_REGENERATE}"
+            )
+        raise CoveringFileError(
+            f"{path}: edited or damaged — no content hash in the metadata; {_REGENERATE}"
+        )
+    missing = [f"{k}.npy" for k in _ARRAYS if k not in data]
+    if missing:
+        raise CoveringFileError(f"{path}: damaged — zip members missing: {missing}; {_REGENERATE}")
+    if others:
+        raise CoveringFileError(
+            f"{path}: edited or damaged — unexpected zip members {others}; {_REGENERATE}"
+        )
+    arrays = {k: data[k] for k in _ARRAYS}
+    for k, a in arrays.items():
+        if a.dtype != np.dtype("<i8"):
+            raise CoveringFileError(f"{path}: damaged — array {k!r} has dtype {a.dtype}, not <i8")
+    got = content_hash(meta, arrays)
+    if stored != got:
+        raise CoveringFileError(
+            f"{path}: edited or damaged — content hash {got[:12]}… does not match the "
+            f"{str(stored)[:12]}… recorded in the file; {_REGENERATE}"
+        )
     if meta.get("schema") != SCHEMA:
-        raise CoveringFileError(f"{path}: not a layer file (schema {meta.get('schema')!r})")
+        raise CoveringFileError(
+            f"{path}: not a layer file (schema {meta.get('schema')!r}) — damaged or another "
+            "program's file"
+        )
     if meta.get("schema_version") != SCHEMA_VERSION:
         raise CoveringFileError(
-            f"{path}: schema version {meta.get('schema_version')} != {SCHEMA_VERSION}; "
-            "recompute it (multirobot covering)"
+            f"{path}: stale — layer file format version {meta.get('schema_version')}, this "
+            f"program reads version {SCHEMA_VERSION}; {_REGENERATE}"
         )
-    name = meta.get("layer")
-    if name not in LAYERS or meta.get("frame") not in FRAMES:
-        raise CoveringFileError(f"{path}: unknown layer {name!r} / frame {meta.get('frame')!r}")
+    got_name = meta.get("layer")
+    if (
+        not isinstance(got_name, str)
+        or got_name not in LAYERS
+        or meta.get("frame") != LAYERS[got_name][0]
+    ):
+        raise CoveringFileError(
+            f"{path}: damaged — unknown layer {got_name!r} / frame {meta.get('frame')!r}"
+        )
+    if name is not None and got_name != name:
+        raise CoveringFileError(
+            f"{path}: edited — holds layer {got_name!r}, expected {name!r}; {_REGENERATE}"
+        )
     if meta.get("units") != "m":
-        raise CoveringFileError(f"{path}: units {meta.get('units')!r}, expected 'm'")
+        raise CoveringFileError(f"{path}: damaged — units {meta.get('units')!r}, expected 'm'")
     parts = {}
     for part in ("inner", "boundary"):
         try:
-            arrs = [data[f"{part}_{k}"] for k in _KEYS]
-            parts[part] = VoxelSet.from_arrays(*arrs, meta["delta"], frame=meta["frame"])  # type: ignore[misc]
-        except (KeyError, ValueError, TypeError) as exc:
+            xs, x_ptr, ys, y_ptr, runs = (arrays[f"{part}_{k}"] for k in _KEYS)
+            parts[part] = VoxelSet.from_arrays(
+                xs, x_ptr, ys, y_ptr, runs, meta["delta"], frame=meta["frame"]
+            )
+        except (KeyError, ValueError, TypeError, OverflowError) as exc:
             raise CoveringFileError(f"{path}: damaged {part} voxels ({exc})") from exc
     if [parts["inner"].count, parts["boundary"].count] != meta.get("counts"):
         raise CoveringFileError(f"{path}: damaged (voxel counts disagree with metadata)")
     if meta.get("algorithm") != ALGORITHM_VERSION:
         raise CoveringFileError(
             f"{path}: stale — computed by covering algorithm version {meta.get('algorithm')}, "
-            f"this program is version {ALGORITHM_VERSION}; recompute it (multirobot covering)"
+            f"this program is version {ALGORITHM_VERSION}; {_REGENERATE}"
         )
     if scene is not None:
-        want = layer_hash(scene, name)
+        want = layer_hash(scene, got_name)
         if meta.get("params_hash") != want:
-            groups = "/".join(LAYERS[name][1])
+            groups = "/".join(LAYERS[got_name][1])
             raise CoveringFileError(
                 f"{path}: stale — computed from other {groups} parameters (hash "
-                f"{meta.get('params_hash')} != {want} of scene {scene.name!r}); recompute it"
+                f"{meta.get('params_hash')} != {want} of scene {scene.name!r}); {_REGENERATE}"
             )
-    return Layer(name, meta["frame"], parts["inner"], parts["boundary"], meta)
+    return Layer(got_name, meta["frame"], parts["inner"], parts["boundary"], meta)
 
 
 def layer_path(scene: Scene, name: str, directory: str | os.PathLike | None = None) -> Path:
@@ -192,12 +347,13 @@ def load_layers(
     scene: Scene, directory: str | os.PathLike | None = None, names=None
 ) -> tuple[dict[str, Layer], dict[str, str]]:
     """Load every (or the named) layer of a scene. Returns (layers, problems) where
-    problems maps a layer name to why it could not be used (missing / damaged / stale)."""
+    problems maps a layer name to why it could not be used (missing / damaged / edited or
+    damaged / stale, see :func:`load_layer`)."""
     layers: dict[str, Layer] = {}
     problems: dict[str, str] = {}
     for name in names or LAYERS:
         try:
-            layers[name] = load_layer(layer_path(scene, name, directory), scene)
+            layers[name] = load_layer(layer_path(scene, name, directory), scene, name=name)
         except CoveringFileError as exc:
             problems[name] = str(exc)
             log.warning("%s", exc)
