@@ -221,7 +221,11 @@ def _read_members(path: Path) -> tuple[dict[str, np.ndarray], list[str]]:
                     raise _Undecodable(f"member {info.filename!r}: {info.file_size} bytes")
                 out[info.filename[:-4]] = _parse_npy(zf.read(info), info.filename)
     except Exception as exc:  # any failure to decode the bytes (zlib, zip, CRC, npy) is damage
-        why = str(exc) if isinstance(exc, _Undecodable) else f"{type(exc).__name__}: {exc}"
+        kind = type(exc)
+        name = (
+            kind.__name__ if kind.__module__ == "builtins" else f"{kind.__module__}.{kind.__name__}"
+        )
+        why = str(exc) if isinstance(exc, _Undecodable) else f"{name}: {exc}"
         raise CoveringFileError(
             f"{path}: damaged — cannot be decoded ({why}); {_REGENERATE}"
         ) from exc

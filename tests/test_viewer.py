@@ -7,10 +7,14 @@ the same code a browser slider runs — so the callback logic is tested without 
 from __future__ import annotations
 
 import dataclasses
+import io
+import json
 import os
 import subprocess
 import sys
+import threading
 import types
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +31,7 @@ from kinematics.tripod import frame1_transform
 from viewer import palette
 from viewer.cell_view import CellView
 from viewer.gui import SCENE_POSE, slider_label
-from viewer.layers_view import MAX_POINTS, display_points
+from viewer.layers_view import MAX_POINTS, display_points, problem_detail, problem_kind
 from viewer.poses import matrix_from_wxyz
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -306,6 +310,86 @@ def test_view_starts_without_layer_files(view):
     assert not lv.layers and set(lv.problems) == set(LAYERS)
     assert "**Missing:**" in lv.status.content
     assert all(t.disabled for t in lv.toggles.values())
+
+
+def _flip_compressed(path: Path, member: str = "inner_runs.npy") -> None:
+    """XOR 0xFF four bytes in the middle of a member's deflated data (the issue's damage)."""
+    with zipfile.ZipFile(path) as zf:
+        info = zf.getinfo(member)
+    raw = bytearray(path.read_bytes())
+    name_len, extra_len = (int.from_bytes(raw[info.header_offset + o : info.header_offset + o + 2],
+                                          "little") for o in (26, 28))  # fmt: skip
+    start = info.header_offset + 30 + name_len + extra_len + info.compress_size // 2
+    for i in range(start, start + 4):
+        raw[i] ^= 0xFF
+    path.write_bytes(bytes(raw))
+
+
+def test_broken_layer_files_are_unavailable_with_the_reason(scene, layers_dir, tmp_path):
+    """A damaged file (flipped compressed bytes: a zlib error inside), a hand-edited one and
+    a stale one: the viewer starts, the three entries say unavailable and why, the rest
+    loads and shows, and the panel offers the recompute."""
+    _flip_compressed(layer_path(scene, "tripod_workspace", layers_dir))
+    edited = layer_path(scene, "serial_workspace", layers_dir)
+    with zipfile.ZipFile(edited) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    meta = json.loads(str(np.load(io.BytesIO(members["meta.npy"]))))
+    meta["delta"] = 0.004
+    buf = io.BytesIO()
+    np.lib.format.write_array(buf, np.array(json.dumps(meta)))
+    members["meta.npy"] = buf.getvalue()
+    with zipfile.ZipFile(edited, "w", zipfile.ZIP_DEFLATED) as zf:
+        for n, b in members.items():
+            zf.writestr(n, b)
+    save_layer(_layer("serial_area", "serial", (0.3, 0, 0.2)),
+               layer_path(scene, "serial_area", layers_dir), scene)  # fmt: skip
+    for background in (False, True):
+        view = CellView(scene, port=0, out_dir=tmp_path / "out", layers_dir=layers_dir,
+                        background_layers=background)  # fmt: skip
+        try:
+            lv = view.layers
+            if background:
+                for t in threading.enumerate():
+                    if t.name == "layers-load":
+                        t.join(60)
+            assert set(lv.layers) == {"serial_area"}
+            kinds = {n: problem_kind(r) for n, r in lv.problems.items()}
+            assert kinds["tripod_workspace"] == "damaged"
+            assert kinds["serial_workspace"] == "edited"
+            assert kinds["tripod_area"] == "stale"
+            tw, sw = lv.toggles["tripod_workspace"], lv.toggles["serial_workspace"]
+            assert tw.disabled and tw.label == "tripod workspace — unavailable (damaged)"
+            assert "tripod_workspace.npz: damaged — cannot be decoded" in tw.hint
+            assert "zlib" in tw.hint or "decompress" in tw.hint
+            assert sw.disabled and sw.label == "serial workspace — unavailable (edited or damaged)"
+            assert "content hash" in sw.hint
+            assert lv.toggles["tripod_area"].label == "tripod area — unavailable (stale)"
+            assert lv.toggles["serial_area"].label == "serial area"
+            assert not lv.toggles["serial_area"].disabled
+            status = lv.status.content
+            assert "**Damaged:** tripod_workspace" in status
+            assert "**Edited or damaged:** serial_workspace" in status
+            assert "**Stale:** tripod_area" in status
+            assert "- tripod_workspace: tripod_workspace.npz: damaged — cannot be decoded" in status
+            assert str(layers_dir) not in status  # reasons name the file, not the directory
+            assert not lv.recompute.disabled
+            lv.toggles["serial_area"].value = True
+            assert all(h.visible for h in lv.clouds["serial_area"])
+            from viewer.app import once_summary
+
+            text = once_summary(view)
+            assert "tripod_workspace (damaged)" in text and "serial_workspace (edited)" in text
+        finally:
+            view.close()
+
+
+def test_problem_kind_reads_the_word_after_the_file_name():
+    assert problem_kind("/x/stale_dir/missing/a.npz: damaged — zip members missing") == "damaged"
+    assert problem_kind("/x/damaged/a.npz: stale — computed by ...") == "stale"
+    assert problem_kind("/x/a.npz: edited or damaged — content hash") == "edited"
+    assert problem_kind("/x/a.npz: missing") == "missing"
+    assert problem_kind("/x/a.npz: not a layer file (schema 'x')") == "damaged"
+    assert problem_detail("/x/y/a.npz: stale — z") == "a.npz: stale — z"
 
 
 def test_recompute_button_with_progress(view, scene, monkeypatch):

@@ -1,6 +1,8 @@
 """Covering layers in the viewer: one point cloud per layer part (inner, boundary) under the
 node of the layer's frame, a visibility toggle per layer (all off at start), a legend, the
-list of missing / stale / damaged files, and a Recompute button with a progress bar.
+list of missing / stale / edited / damaged files with the reasons, and a Recompute button with
+a progress bar. A layer that cannot be used keeps its entry, disabled and labelled
+"unavailable (<kind>)", with the reason as its hint; the viewer keeps running.
 
 Loading never blocks start-up for long: :meth:`LayersView.load` can run in a thread. Clouds
 above :data:`MAX_POINTS` points are subsampled for display (the legend says so).
@@ -46,12 +48,29 @@ def display_points(layer: Layer, limit: int = MAX_POINTS, seed: int = 0):
     return out[0], out[1], total
 
 
+#: Problem kinds in the order the panel lists them, with their headings.
+KINDS = {
+    "missing": "Missing",
+    "stale": "Stale",
+    "edited": "Edited or damaged",
+    "damaged": "Damaged",
+}
+
+
+def problem_detail(reason: str) -> str:
+    """A :func:`coverings.store.load_layers` reason without the file's directory
+    (``"<dir>/<name>.npz: <what>"`` → ``"<name>.npz: <what>"``)."""
+    head, sep, tail = reason.partition(".npz: ")
+    return f"{Path(head).name}{sep}{tail}" if sep else reason
+
+
 def problem_kind(reason: str) -> str:
-    """'missing' | 'stale' | 'damaged' from a :func:`coverings.store.load_layers` reason."""
-    if "missing" in reason:
-        return "missing"
-    if "stale" in reason or "schema version" in reason:
-        return "stale"
+    """'missing' | 'stale' | 'edited' | 'damaged' from a :func:`coverings.store.load_layers`
+    reason: the first word after the file name (the directory may hold any word)."""
+    what = reason.partition(".npz: ")[2] or reason
+    for kind in ("missing", "stale", "edited"):
+        if what.startswith(kind):
+            return kind
     return "damaged"
 
 
@@ -60,7 +79,8 @@ class LayersView:
 
     Attributes:
         layers: name -> attached Layer.
-        problems: name -> why it is not shown (missing / stale / damaged file, or error).
+        problems: name -> why it is not shown (missing / stale / edited / damaged file, or
+            error).
         clouds: name -> (inner cloud, boundary cloud) handles.
         toggles: name -> visibility checkbox.
         legend (html), status (markdown), recompute (button), progress (progress bar).
@@ -126,9 +146,16 @@ class LayersView:
         by_kind: dict[str, list[str]] = {}
         for name, reason in sorted(self.problems.items()):
             by_kind.setdefault(problem_kind(reason), []).append(name)
-        for kind in ("missing", "stale", "damaged"):
+        for kind, heading in KINDS.items():
             if kind in by_kind:
-                lines.append(f"**{kind.capitalize()}:** " + ", ".join(by_kind[kind]))
+                lines.append(f"**{heading}:** " + ", ".join(by_kind[kind]))
+        reasons = [
+            f"- {name}: {problem_detail(reason)}"
+            for name, reason in sorted(self.problems.items())
+            if problem_kind(reason) != "missing"
+        ]
+        if reasons:
+            lines.append("\n".join(reasons))
         if self.note:
             lines.append(self.note)
         self.status.content = "\n\n".join(lines) if lines else "All layers loaded."
@@ -136,6 +163,15 @@ class LayersView:
         self.recompute.disabled = busy or not self.problems
         for name, cb in self.toggles.items():
             cb.disabled = name not in self.layers
+            label, hint = name.replace("_", " "), f"show layer {name}"
+            if name in self.problems:
+                reason = self.problems[name]
+                label = f"{label} — unavailable ({KINDS[problem_kind(reason)].lower()})"
+                hint = f"unavailable: {problem_detail(reason)}"
+            if cb.label != label:
+                cb.label = label
+            if cb.hint != hint:
+                cb.hint = hint
 
     def _busy(self) -> bool:
         """A recompute is running (its last step counts as finished)."""
@@ -149,12 +185,18 @@ class LayersView:
             self.directory = directory
 
         def work():
-            layers, problems = load_layers(self.view.scene, self.directory)
+            try:
+                layers, problems = load_layers(self.view.scene, self.directory)
+            except Exception as exc:  # reported in the panel; the viewer keeps running
+                log.exception("loading the layers failed")
+                layers, problems = {}, {}
+                self.note = f"**Loading layers failed:** {type(exc).__name__}: {exc}"
+            else:
+                self.note = ""
             with self._lock:
                 self.problems = {k: v for k, v in problems.items() if k not in self.layers}
                 for layer in layers.values():
                     self.attach(layer)
-                self.note = ""
                 self._refresh()
             return layers, problems
 
