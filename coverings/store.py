@@ -75,7 +75,9 @@ _REGENERATE = "regenerate it with `multirobot covering`"
 
 
 class CoveringFileError(ValueError):
-    """A layer file is missing, damaged, of another schema, or stale for the scene."""
+    """A layer file is missing, damaged (cannot be decoded), edited or damaged (its content
+    hash does not match), not a layer file, or stale for the scene; the message names the
+    file and says which."""
 
 
 @dataclass(frozen=True)
