@@ -8,6 +8,7 @@ allowed range. See ``assets/scenes/paper.toml`` for a complete, commented exampl
 
 from __future__ import annotations
 
+import logging
 import math
 import sys
 from pathlib import Path
@@ -33,6 +34,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+log = logging.getLogger(__name__)
+
 SCHEMA_VERSION = 1
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 DEFAULT_SCENE = ASSETS / "scenes" / "paper.toml"
@@ -52,19 +55,23 @@ _POSE_KEYS = {
 
 
 class _Table:
-    """A TOML table being consumed key by key; leftovers are unknown keys."""
+    """A TOML table being consumed key by key; leftovers are unknown keys. Every default
+    taken for a missing key is appended to ``defaults`` (``"table.key = value"``)."""
 
-    def __init__(self, name: str, data: Any):
+    def __init__(self, name: str, data: Any, defaults: list[str] | None = None):
         if not isinstance(data, dict):
             raise ConfigError(f"[{name}]: expected a table, got {type(data).__name__}")
         self.name = name
         self.data = dict(data)
+        self.given = set(self.data)
+        self.defaults = defaults if defaults is not None else []
 
     def num(self, key: str, default: float | None = None) -> float:
         full = f"{self.name}.{key}"
         if key not in self.data:
             if default is None:
                 raise ConfigError(f"{full}: missing (required)")
+            self.defaults.append(f"{full} = {default:g}")
             return default
         v = self.data.pop(key)
         if isinstance(v, bool) or not isinstance(v, int | float):
@@ -78,6 +85,7 @@ class _Table:
         if key not in self.data:
             if default is None:
                 raise ConfigError(f"{full}: missing (required, a list of {n} numbers)")
+            self.defaults.append(f"{full} = [{', '.join(f'{x:g}' for x in default)}]")
             return default
         v = self.data.pop(key)
         if not isinstance(v, list) or len(v) != n:
@@ -89,13 +97,29 @@ class _Table:
             out.append(float(x))
         return tuple(out)
 
-    def text(self, key: str, default: str = "") -> str:
+    def text(self, key: str, default: str | None = "", *, log_default: bool = True) -> str:
         if key not in self.data:
+            if default is None:
+                raise ConfigError(f"{self.name}.{key}: missing (required, a string)")
+            if log_default:
+                self.defaults.append(f"{self.name}.{key} = {default!r}")
             return default
         v = self.data.pop(key)
         if not isinstance(v, str):
             raise ConfigError(f"{self.name}.{key}: expected a string, got {v!r}")
         return v
+
+    def pairs(self, *pairs: tuple[str, str]) -> None:
+        """Both ends of a range (``x_min_mm``, ``x_max_mm``) are given, or neither: half a
+        range is an error, not completed with a default (checked after reading the values,
+        so that a bad value is named first)."""
+        for a, b in pairs:
+            if (a in self.given) != (b in self.given):
+                have, miss = (a, b) if a in self.given else (b, a)
+                raise ConfigError(
+                    f"{self.name}.{miss}: missing while {self.name}.{have} is given; give "
+                    "both ends of a range or neither (neither: the built-in range)"
+                )
 
     def done(self) -> None:
         if self.data:
@@ -130,9 +154,48 @@ def _pose(table: _Table, base: Configuration) -> Configuration:
     return base.replace(**changes)
 
 
-def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
-    """Build a validated Scene from parsed TOML data (units at the edge, SI out)."""
+def _subtable(top: _Table, key: str) -> _Table:
+    """Pop table ``key`` from ``top``; a missing table is recorded as one default."""
+    if key not in top.data:
+        top.defaults.append(f"[{key}] (the whole table: built-in values)")
+    return _Table(key, top.data.pop(key, {}), top.defaults)
+
+
+#: (source, defaults) pairs already logged in this process: each is said once.
+_LOGGED_DEFAULTS: set[tuple[str, tuple[str, ...]]] = set()
+
+
+def _log_defaults(source: str, defaults: list[str], wanted: bool) -> None:
+    """Say, once per process and file, every default a scene file took: a warning, or
+    info when the file asks for them (``defaults = "built-in"``)."""
+    key = (source, tuple(defaults))
+    if not defaults or key in _LOGGED_DEFAULTS:
+        return
+    _LOGGED_DEFAULTS.add(key)
+    log.log(
+        logging.INFO if wanted else logging.WARNING,
+        "%s: %d key(s) not in the file took built-in defaults%s: %s",
+        source,
+        len(defaults),
+        "" if wanted else ' (write them, or defaults = "built-in" to take them quietly)',
+        "; ".join(defaults),
+    )
+
+
+def scene_from_dict(data: dict, *, source: str = "<dict>", range_check: bool = True) -> Scene:
+    """Build a validated Scene from parsed TOML data (units at the edge, SI out).
+
+    Missing keys: half a range (``x_min_mm`` without ``x_max_mm``), a ``[[poses]]`` or
+    ``[[obstacles]]`` entry without ``name``, an obstacle without ``min_mm`` / ``max_mm``
+    are errors; every other missing key or table takes its built-in value (the paper's
+    cell) and is logged once — a warning, or info if the file says
+    ``defaults = "built-in"``. ``range_check``: the ``[pose]`` and every ``[[poses]]``
+    entry must lie in the scene's ranges (:meth:`Scene.pose_ranges`), else ConfigError.
+    """
     top = _Table(source, data)
+    wanted = top.text("defaults", "", log_default=False)
+    if wanted not in ("", "built-in"):
+        raise ConfigError(f'{source}: defaults = {wanted!r}: the only value is "built-in"')
     version = top.num("schema_version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
         raise ConfigError(
@@ -140,11 +203,9 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
         )
     name = top.text("name", Path(source).stem)
 
-    t = _Table("tripod", top.data.pop("tripod", {}))
+    t = _subtable(top, "tripod")
     d = TripodParams()
-    tripod = _wrap(
-        "tripod",
-        TripodParams,
+    kw: dict[str, Any] = dict(
         base_radius=t.num("base_radius_mm", d.base_radius / MM) * MM,
         platform_radius=t.num("platform_radius_mm", d.platform_radius / MM) * MM,
         tool_offset=t.num("tool_offset_mm", d.tool_offset / MM) * MM,
@@ -173,9 +234,13 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
             t.num("phi_max_deg", d.phi_range[1] / DEG) * DEG,
         ),
     )  # fmt: skip
+    t.pairs(("leg_min_mm", "leg_max_mm"), ("joint_angle_min_deg", "joint_angle_max_deg"),
+            *((f"{a}_min_{u}", f"{a}_max_{u}") for a, u in
+              (("z", "mm"), ("psi", "deg"), ("theta", "deg"), ("phi", "deg"))))  # fmt: skip
+    tripod = _wrap("tripod", TripodParams, **kw)
     t.done()
 
-    tt = _Table("turntable", top.data.pop("turntable", {}))
+    tt = _subtable(top, "turntable")
     dt = TurntableParams()
     turntable = _wrap(
         "turntable",
@@ -188,11 +253,9 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
     )
     tt.done()
 
-    s = _Table("serial", top.data.pop("serial", {}))
+    s = _subtable(top, "serial")
     ds = SerialParams()
-    serial = _wrap(
-        "serial",
-        SerialParams,
+    kw = dict(
         link_lengths=tuple(
             v * MM for v in s.nums("link_lengths_mm", 3, tuple(x / MM for x in ds.link_lengths))
         ),
@@ -207,13 +270,13 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
         plane_offset=s.num("plane_offset_deg", ds.plane_offset / DEG) * DEG,
         lambda_sign=_integral("serial.lambda_sign", s.num("lambda_sign", ds.lambda_sign)),
     )
+    s.pairs(("joint_min_deg", "joint_max_deg"))
+    serial = _wrap("serial", SerialParams, **kw)
     s.done()
 
-    pl = _Table("placement", top.data.pop("placement", {}))
+    pl = _subtable(top, "placement")
     dr = PlacementRanges()
-    ranges = _wrap(
-        "placement",
-        PlacementRanges,
+    kw = dict(
         x_range=(
             pl.num("x_min_mm", dr.x_range[0] / MM) * MM,
             pl.num("x_max_mm", dr.x_range[1] / MM) * MM,
@@ -227,14 +290,22 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
             pl.num("lambda_max_deg", dr.lam_range[1] / DEG) * DEG,
         ),
     )  # fmt: skip
+    pl.pairs(("x_min_mm", "x_max_mm"), ("y_min_mm", "y_max_mm"),
+             ("lambda_min_deg", "lambda_max_deg"))  # fmt: skip
+    ranges = _wrap("placement", PlacementRanges, **kw)
     # the current placement lives in [placement] too (x_mm, y_mm, lambda_deg), checked here
     # so that an error names placement.<key>
     place_keys = {k: pl.num(k) for k in ("x_mm", "y_mm", "lambda_deg") if k in pl.data}
     pl.done()
 
-    pt = _Table("pose", top.data.pop("pose", {}))
+    pt = _subtable(top, "pose")
     pt.data.update({k: v for k, v in place_keys.items() if k not in pt.data})
-    pose = _pose(pt, Configuration())
+    home = Configuration()
+    for key, (fld, unit) in _POSE_KEYS.items():
+        if key not in pt.data:
+            where = "placement" if key in ("x_mm", "y_mm", "lambda_deg") else "pose"
+            top.defaults.append(f"{where}.{key} = {getattr(home, fld) / unit:g}")
+    pose = _pose(pt, home)
     pt.done()
 
     poses = []
@@ -243,8 +314,8 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
         raise ConfigError("[[poses]]: expected an array of tables")
     for i, raw in enumerate(raw_poses):
         pt = _Table(f"poses[{i}]", raw)
-        pname = pt.text("name", f"pose {i}")
-        expect = pt.text("expect", "")
+        pname = pt.text("name", None)
+        expect = pt.text("expect", "", log_default=False)  # optional: no expected outcome
         poses.append(NamedPose(pname, _pose(pt, pose), expect))
         pt.done()
 
@@ -254,13 +325,13 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
         raise ConfigError("[[obstacles]]: expected an array of tables")
     for i, raw in enumerate(raw_obst):
         ot = _Table(f"obstacles[{i}]", raw)
-        oname = ot.text("name", f"obstacle{i}")
+        oname = ot.text("name", None)
         lo = tuple(v * MM for v in ot.nums("min_mm", 3, None))
         hi = tuple(v * MM for v in ot.nums("max_mm", 3, None))
         obstacles.append(_wrap(f"obstacles[{i}]", Box, oname, lo, hi))
         ot.done()
 
-    ct = _Table("covering", top.data.pop("covering", {}))
+    ct = _subtable(top, "covering")
     dc = CoveringSettings()
     covering = _wrap(
         "covering",
@@ -271,7 +342,8 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
     )
     ct.done()
     top.done()
-    return Scene(
+    _log_defaults(source, top.defaults, bool(wanted))
+    scene = Scene(
         name=name,
         tripod=tripod,
         turntable=turntable,
@@ -282,10 +354,26 @@ def scene_from_dict(data: dict, *, source: str = "<dict>") -> Scene:
         obstacles=tuple(obstacles),
         covering=covering,
     )
+    if range_check:
+        scene.check_pose(pose, names=_names("pose"))
+        for i, p in enumerate(scene.poses):
+            scene.check_pose(p.config, names=_names(f"poses[{i}] ({p.name})"))
+    return scene
 
 
-def load_scene(path: str | Path | None = None) -> Scene:
-    """Read and validate a scene file (default: the paper's scene in assets/)."""
+def _names(where: str) -> dict[str, str]:
+    """Field -> scene-file key, as error messages name it (``poses[0].theta1_deg``; the
+    scene pose's x, y, λ are [placement] keys)."""
+    out = {fld: f"{where}.{key}" for key, (fld, _) in _POSE_KEYS.items()}
+    if where == "pose":
+        out.update(x_s="placement.x_mm", y_s="placement.y_mm", lam="placement.lambda_deg")
+    return out
+
+
+def load_scene(path: str | Path | None = None, *, range_check: bool = True) -> Scene:
+    """Read and validate a scene file (default: the paper's scene in assets/);
+    ``range_check=False`` lets its poses lie outside its ranges (see
+    :func:`scene_from_dict`)."""
     path = Path(path) if path is not None else DEFAULT_SCENE
     try:
         text = path.read_text(encoding="utf-8")
@@ -295,7 +383,7 @@ def load_scene(path: str | Path | None = None) -> Scene:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
-    return scene_from_dict(data, source=str(path))
+    return scene_from_dict(data, source=str(path), range_check=range_check)
 
 
 def configuration_to_edge(c: Configuration) -> dict[str, float]:

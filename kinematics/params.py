@@ -24,6 +24,17 @@ N_Q = len(Q_FIELDS)
 MM = 1e-3
 DEG = math.pi / 180.0
 
+_TURNS = 10 * 2 * math.pi  # ±3600°: the kernels' sin/cos keep 1 ulp to |x| ≤ 100 rad
+#: Where a configuration is computed at all, whatever the scene (SI): lengths ±10 m
+#: (x_s, y_s ±100 m, the widest placement range a scene may set), angles ±10 turns. A
+#: scene's own ranges (:meth:`Scene.pose_ranges`) are checked at the edges on top.
+Q_DOMAIN = {
+    f: (
+        (-100.0, 100.0) if f in ("x_s", "y_s") else (-10.0, 10.0) if f == "z" else (-_TURNS, _TURNS)
+    )
+    for f in Q_FIELDS
+}
+
 
 def to_edge_units(field_name: str, value: float) -> float:
     """SI value of configuration field -> the unit people think in (mm or deg)."""
@@ -35,6 +46,10 @@ def from_edge_units(field_name: str, value: float) -> float:
     """Edge-unit (mm or deg) value of a configuration field -> SI."""
     unit = Q_UNITS[Q_FIELDS.index(field_name)]
     return value * MM if unit == "mm" else value * DEG
+
+
+#: Slack of the pose range checks (SI: m or rad): values written in mm / deg round-trip.
+RANGE_TOL = 1e-9
 
 
 class ConfigError(ValueError):
@@ -244,7 +259,15 @@ class Configuration:
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            _check_finite(f"pose.{f.name}", v, Q_UNITS[Q_FIELDS.index(f.name)])
+            unit = Q_UNITS[Q_FIELDS.index(f.name)]
+            _check_finite(f"pose.{f.name}", v, unit)
+            lo, hi = Q_DOMAIN[f.name]
+            if not lo <= v <= hi:
+                raise ConfigError(
+                    f"pose.{f.name} = {_fmt(v, unit)}: outside [{_fmt(lo, unit)}, "
+                    f"{_fmt(hi, unit)}], where the kinematics are computed (an angle: use an "
+                    "equivalent one)"
+                )
 
     def as_array(self) -> np.ndarray:
         """(10,) float64 in :data:`Q_FIELDS` order."""
@@ -332,6 +355,41 @@ class Scene:
             if p.name == name:
                 return p.config
         raise KeyError(f"no pose named {name!r}; known: {[p.name for p in self.poses]}")
+
+    def pose_ranges(self) -> tuple[tuple[float, float, str], ...]:
+        """Allowed (lo, hi, scene keys) of every configuration field, SI, in
+        :data:`Q_FIELDS` order: the tripod's z / ψ / θ / φ ranges, the serial joint limits,
+        the placement ranges."""
+        tp, ss, pr = self.tripod, self.serial, self.placement_ranges
+        return (
+            (*tp.z_range, "tripod.z_[min|max]_mm"),
+            (*tp.psi_range, "tripod.psi_[min|max]_deg"),
+            (*tp.theta_range, "tripod.theta_[min|max]_deg"),
+            (*tp.phi_range, "tripod.phi_[min|max]_deg"),
+            *((ss.joint_min[i], ss.joint_max[i], f"serial.joint_[min|max]_deg[{i}]")
+              for i in range(3)),
+            (*pr.x_range, "placement.x_[min|max]_mm"),
+            (*pr.y_range, "placement.y_[min|max]_mm"),
+            (*pr.lam_range, "placement.lambda_[min|max]_deg"),
+        )  # fmt: skip
+
+    def check_pose(self, config: Configuration, where: str = "pose", names=None) -> None:
+        """Raise ConfigError if a field of ``config`` lies outside :meth:`pose_ranges`
+        (slack :data:`RANGE_TOL` m or rad, so values written in mm / deg round-trip).
+
+        The message names the field as ``names[field]`` (default ``<where>.<field>``), its
+        value and the range in mm / deg, and the scene keys of the range."""
+        for f, (lo, hi, keys) in zip(Q_FIELDS, self.pose_ranges(), strict=True):
+            v = getattr(config, f)
+            if lo - RANGE_TOL <= v <= hi + RANGE_TOL:
+                continue
+            unit = Q_UNITS[Q_FIELDS.index(f)]
+            name = (names or {}).get(f, f"{where}.{f}")
+            raise ConfigError(
+                f"{name} = {to_edge_units(f, v):g} {unit}: outside the scene's range "
+                f"[{to_edge_units(f, lo):g}, {to_edge_units(f, hi):g}] {unit} ({keys}; "
+                "--no-range-check / range_check=False to compute it anyway)"
+            )
 
     def geometry_hash(self, *parts: str) -> str:
         """sha256 (16 hex digits) of the named parameter groups ('tripod', 'serial',

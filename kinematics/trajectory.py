@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit, prange
 
 from .config import _POSE_KEYS
-from .params import N_Q, Q_FIELDS, ConfigError, Configuration, Scene
+from .params import N_Q, Q_FIELDS, RANGE_TOL, ConfigError, Configuration, Scene
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -54,7 +54,7 @@ COLUMNS = {
     for key, (fld, unit) in _POSE_KEYS.items()
 }
 COLUMN_OF_FIELD = {Q_FIELDS[i]: key for key, (i, _, _) in COLUMNS.items()}
-_TOL = 1e-9  # SI slack on range checks (values written in mm / deg round-trip)
+_TOL = RANGE_TOL  # SI slack on range checks (values written in mm / deg round-trip)
 SMALL_BATCH = 4096  # batches smaller than this run on one numba thread
 
 
@@ -231,19 +231,9 @@ class Trajectory:
 # files
 
 
-def _ranges(scene: Scene) -> list[tuple[float, float, str]]:
-    """Allowed (lo, hi, scene key) per Q field, SI."""
-    tp, ss, pr = scene.tripod, scene.serial, scene.placement_ranges
-    return [
-        (*tp.z_range, "tripod.z_[min|max]_mm"),
-        (*tp.psi_range, "tripod.psi_[min|max]_deg"),
-        (*tp.theta_range, "tripod.theta_[min|max]_deg"),
-        (*tp.phi_range, "tripod.phi_[min|max]_deg"),
-        *((ss.joint_min[i], ss.joint_max[i], f"serial.joint_[min|max]_deg[{i}]") for i in range(3)),
-        (*pr.x_range, "placement.x_[min|max]_mm"),
-        (*pr.y_range, "placement.y_[min|max]_mm"),
-        (*pr.lam_range, "placement.lambda_[min|max]_deg"),
-    ]
+def _ranges(scene: Scene) -> tuple[tuple[float, float, str], ...]:
+    """Allowed (lo, hi, scene key) per Q field, SI (:meth:`Scene.pose_ranges`)."""
+    return scene.pose_ranges()
 
 
 def field_ranges(scene: Scene) -> np.ndarray:
@@ -266,9 +256,12 @@ class Labels:
         return self.fmt.format(self.keys[i])
 
 
-def validate_waypoints(scene: Scene, times, q, labels, given: tuple[str, ...]) -> None:
+def validate_waypoints(
+    scene: Scene, times, q, labels, given: tuple[str, ...], *, range_check: bool = True
+) -> None:
     """Raise ConfigError naming the first bad waypoint (its label) and field: NaN, a time
-    not strictly increasing, a value out of the scene's range (with unit and range)."""
+    not strictly increasing, a value out of the scene's range (with unit and range; not
+    checked with ``range_check=False``, for studies outside the limits)."""
     t = np.asarray(times, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
     if t.size < 2:
@@ -288,6 +281,8 @@ def validate_waypoints(scene: Scene, times, q, labels, given: tuple[str, ...]) -
             f"{labels[i]}: {TIME_KEY} = {t[i]:g} s must be > {TIME_KEY} = {t[i - 1]:g} s of "
             f"{labels[i - 1]} (times strictly increasing)"
         )
+    if not range_check:
+        return
     rng = _ranges(scene)
     lo = np.array([r[0] for r in rng]) - _TOL
     hi = np.array([r[1] for r in rng]) + _TOL
@@ -299,7 +294,8 @@ def validate_waypoints(scene: Scene, times, q, labels, given: tuple[str, ...]) -
         where = labels[i] if Q_FIELDS[j] in given else f"{col} (constant, from the base pose)"
         raise ConfigError(
             f"{where}: {col} = {_edge(q[i, j], col)} outside the allowed range "
-            f"[{rng[j][0] / unit:g}, {rng[j][1] / unit:g}] {name} ({rng[j][2]})"
+            f"[{rng[j][0] / unit:g}, {rng[j][1] / unit:g}] {name} ({rng[j][2]}; "
+            "--no-range-check / range_check=False to compute it anyway)"
         )
 
 
@@ -326,7 +322,9 @@ def _unknown(where: str, keys) -> ConfigError:
     )
 
 
-def trajectory_from_dict(data: dict, scene: Scene, *, source: str = "<dict>") -> Trajectory:
+def trajectory_from_dict(
+    data: dict, scene: Scene, *, source: str = "<dict>", range_check: bool = True
+) -> Trajectory:
     """Validated trajectory from parsed TOML: ``schema_version``, ``name``,
     ``interpolation``, ``base_pose``, ``[fixed]``, ``[[waypoints]]`` (t_s and pose keys)."""
     data = dict(data)
@@ -377,11 +375,13 @@ def trajectory_from_dict(data: dict, scene: Scene, *, source: str = "<dict>") ->
             j, unit, _ = COLUMNS[c]
             q[i, j] = _number(r[c], f"{labels[i]}: {c}") * unit
     given = tuple(Q_FIELDS[COLUMNS[c][0]] for c in cols)
-    validate_waypoints(scene, times, q, labels, given)
+    validate_waypoints(scene, times, q, labels, given, range_check=range_check)
     return Trajectory(times, q, interp, str(name), given)
 
 
-def trajectory_from_csv(text: str, scene: Scene, *, source: str = "<csv>") -> Trajectory:
+def trajectory_from_csv(
+    text: str, scene: Scene, *, source: str = "<csv>", range_check: bool = True
+) -> Trajectory:
     """Validated trajectory from CSV text: a header (``t_s`` and pose keys), one row per
     waypoint; ``#`` lines are comments, ``# interpolation = pchip``, ``# base_pose = NAME``
     and ``# name = ...`` set options."""
@@ -434,7 +434,7 @@ def trajectory_from_csv(text: str, scene: Scene, *, source: str = "<csv>") -> Tr
             j, unit, _ = COLUMNS[c]
             q[:, j] = table[:, c_i] * unit
     given = tuple(Q_FIELDS[COLUMNS[c][0]] for c in header if c != TIME_KEY)
-    validate_waypoints(scene, times, q, labels, given)
+    validate_waypoints(scene, times, q, labels, given, range_check=range_check)
     return Trajectory(times, q, interp, meta.get("name", Path(source).stem), given)
 
 
@@ -453,8 +453,9 @@ def _csv_rows_slowly(body, labels, header) -> np.ndarray:
     return out
 
 
-def load_trajectory(path: str | Path, scene: Scene) -> Trajectory:
-    """Read and validate a trajectory file (.toml or .csv) against ``scene``'s ranges."""
+def load_trajectory(path: str | Path, scene: Scene, *, range_check: bool = True) -> Trajectory:
+    """Read and validate a trajectory file (.toml or .csv) against ``scene``'s ranges
+    (:meth:`Scene.pose_ranges`; ``range_check=False`` skips them, not the other checks)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -463,14 +464,14 @@ def load_trajectory(path: str | Path, scene: Scene) -> Trajectory:
     except OSError as exc:
         raise ConfigError(f"trajectory file {path}: {exc}") from None
     if path.suffix.lower() == ".csv":
-        return trajectory_from_csv(text, scene, source=str(path))
+        return trajectory_from_csv(text, scene, source=str(path), range_check=range_check)
     if path.suffix.lower() != ".toml":
         raise ConfigError(f"{path}: unknown trajectory format (expected .toml or .csv)")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
-    return trajectory_from_dict(data, scene, source=str(path))
+    return trajectory_from_dict(data, scene, source=str(path), range_check=range_check)
 
 
 def save_trajectory(traj: Trajectory, path: str | Path, *, comment: str = "") -> Path:

@@ -15,10 +15,11 @@ from .cell_view import CellView
 log = logging.getLogger(__name__)
 
 
-def once_summary(view: CellView) -> str:
-    """URL, pose, colliding pairs, clearance, limits, layers loaded / missing."""
+def once_summary(view: CellView, note: str = "") -> str:
+    """URL (and ``note`` after it), pose, colliding pairs, clearance, limits, layers
+    loaded / missing."""
     s = view.last if view.last is not None else view.update()
-    lines = [f"multirobot view: scene {view.scene.name}, {view.url}", s.text()]
+    lines = [f"multirobot view: scene {view.scene.name}, {view.url}{note}", s.text()]
     lay = view.layers
     lines.append("layers loaded: " + (", ".join(sorted(lay.layers)) or "none"))
     if lay.problems:
@@ -32,26 +33,35 @@ def once_summary(view: CellView) -> str:
     return "\n".join(lines)
 
 
-def run_from_args(args) -> int:
-    """Entry point of ``multirobot view`` (args: scene, host, port, layers, pose, once)."""
+def run_from_args(args, port: int | None = None) -> int:
+    """Entry point of ``multirobot view`` (args: scene, host, port, layers, pose, once,
+    range_check); ``port``: the one :func:`viewer.commands.server_port` checked."""
+    from .commands import moved_note
+
     pose = getattr(args, "pose", None)
     try:
         view = CellView(
             args.scene,
             host=args.host,
-            port=args.port,
+            port=args.port if port is None else port,
             pose=pose,
             layers_dir=args.layers,
             background_layers=not args.once,
+            range_check=getattr(args, "range_check", True),
         )
     except KeyError as exc:  # unknown --pose name
         raise ConfigError(str(exc.args[0])) from None
+    got = view.server.get_port()
+    if args.port and got != args.port:  # taken between the check and the bind
+        view.close()
+        raise ConfigError(f"--port {args.port}: in use; allowed: a free port, or 0 for any")
+    note = moved_note(args, got)
     if args.once:
         try:
-            print(once_summary(view))  # noqa: T201
+            print(once_summary(view, note))  # noqa: T201
         finally:
             view.close()
         return 0
-    print(f"multirobot view: open {view.url}  (Ctrl-C to stop)")  # noqa: T201
+    print(f"multirobot view: open {view.url}{note}  (Ctrl-C to stop)")  # noqa: T201
     view.serve()
     return 0

@@ -6,7 +6,7 @@ the interference update. Scripted use::
     from viewer.cell_view import CellView
     view = CellView("assets/scenes/paper.toml", port=0)
     view.set_named_pose("Fig. 12b: no intersection")
-    summary = view.set_pose(theta1=0.5)          # SI: metres, radians
+    summary = view.set_pose(theta1=0.6)          # SI: metres, radians
     print(summary.text())
     view.export_glb()                            # -> out/<scene>_<time>.glb
     view.serve()                                 # block until Ctrl-C
@@ -127,6 +127,10 @@ class CellView:
         load_layers: load the layer files at start-up.
         background_layers: load them in a thread (start-up does not wait for them).
         segments: capsule tessellation (vertices around the circumference).
+        range_check: poses outside the scene's ranges (:meth:`Scene.pose_ranges`: joint
+            limits, ψ/θ/φ/z ranges, placement ranges) raise ConfigError in
+            :meth:`set_pose` (and for the start pose); False allows them (studies beyond
+            the limits; the sliders still stop at the ranges).
     """
 
     def __init__(
@@ -142,13 +146,17 @@ class CellView:
         load_layers: bool = True,
         background_layers: bool = True,
         segments: int = meshes.DEFAULT_SEGMENTS,
+        range_check: bool = True,
     ) -> None:
         from .gui import CellGui
         from .layers_view import LayersView
         from .placement_view import PlacementMapView
         from .trajectory_view import TrajectoryPlayer
 
-        self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
+        self.range_check = range_check
+        self.scene = (
+            scene if isinstance(scene, Scene) else load_scene(scene, range_check=range_check)
+        )
         self.model = CellModel.from_scene(self.scene)
         t0 = time.perf_counter()
         warm_up(self.model)
@@ -157,6 +165,8 @@ class CellView:
         if isinstance(pose, str):
             pose = self.scene.pose_named(pose)
         self.home: Configuration = pose or self.scene.pose
+        if range_check:
+            self.scene.check_pose(self.home, where="start pose")
         self.config: Configuration = self.home
         self.out_dir = Path(out_dir)
         self.server = server or viser.ViserServer(
@@ -190,13 +200,24 @@ class CellView:
         """Call ``fn(summary)`` after every update (GUI panels, players, recorders)."""
         self._listeners.append(fn)
 
-    def set_pose(self, config: Configuration | None = None, /, **fields: float) -> ViewSummary:
+    def set_pose(
+        self,
+        config: Configuration | None = None,
+        /,
+        *,
+        range_check: bool | None = None,
+        **fields: float,
+    ) -> ViewSummary:
         """Move to ``config`` (default: the current one) with ``fields`` replaced (SI),
-        sync the sliders and update."""
+        sync the sliders and update. A pose outside the scene's ranges raises ConfigError
+        (naming the field, its unit and the range) and changes nothing, unless
+        ``range_check`` (default: the view's) is False."""
         with self._lock:
             cfg = config if config is not None else self.config
             if fields:
                 cfg = cfg.replace(**fields)
+            if self.range_check if range_check is None else range_check:
+                self.scene.check_pose(cfg)
             self.config = cfg
             self.gui.sync(cfg)
             return self.update()

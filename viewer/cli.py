@@ -8,13 +8,16 @@ Exit codes: 0 ok, 1 the checked thing collides / is unsafe, 2 bad input.
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import json
 import logging
+import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from kinematics.params import (
     MM,
+    Q_DOMAIN,
     Q_FIELDS,
     Q_UNITS,
     ConfigError,
@@ -39,6 +42,126 @@ _POSE_OPTS = {
 }
 
 
+# ---------------------------------------------------------------------- option types
+# argparse calls these while parsing, so a bad value exits 2 ("argument --x: ...") before
+# any heavy start-up; every numeric option of every command uses one of them.
+
+
+def _interval(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+    left = "(-inf" if lo is None else ("(" if lo_open else "[") + f"{lo:g}"
+    right = "inf)" if hi is None else f"{hi:g}" + (")" if hi_open else "]")
+    return f"{left}, {right}"
+
+
+def number(
+    unit: str = "",
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    note: str = "",
+) -> Callable[[str], float]:
+    """argparse type: a finite float in the interval [lo, hi] (ends open on request);
+    its error message gives the unit and the allowed values."""
+    unit_s = f" {unit}" if unit else ""
+    allowed = f"allowed: a finite number in {_interval(lo, hi, lo_open, hi_open)}{unit_s}"
+    allowed += f" ({note})" if note else ""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number; {allowed}") from None
+        bad = not math.isfinite(v)
+        bad = bad or (lo is not None and (v <= lo if lo_open else v < lo))
+        bad = bad or (hi is not None and (v >= hi if hi_open else v > hi))
+        if bad:
+            raise argparse.ArgumentTypeError(f"{text}{unit_s}: {allowed}")
+        return v
+
+    parse.__name__ = "number"
+    return parse
+
+
+def integer(lo: int | None = None, hi: int | None = None, note: str = "") -> Callable[[str], int]:
+    """argparse type: an integer in [lo, hi]; the message gives the allowed values."""
+    allowed = f"allowed: an integer in {_interval(lo, hi, False, False)}"
+    allowed += f" ({note})" if note else ""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer; {allowed}") from None
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise argparse.ArgumentTypeError(f"{text}: {allowed}")
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
+#: --port: a TCP port, 0 = any free one
+port_number = integer(0, 65535, "0 = any free port")
+
+_HOST_ALLOWED = (
+    "allowed: an IPv4 or IPv6 address of this machine (127.0.0.1, 0.0.0.0 = every "
+    "interface, ::1, ::) or localhost"
+)
+
+
+def host_address(text: str) -> str:
+    """argparse type: an IP address literal or ``localhost`` (a name would need a DNS
+    look-up, which can hang without a network)."""
+    if text == "localhost":
+        return text
+    try:
+        ipaddress.ip_address(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not an IP address; {_HOST_ALLOWED}"
+        ) from None
+    return text
+
+
+def check_bind(host: str, port: int | None, default_port: int) -> int:
+    """Bind a probe socket to ``host:port`` and close it: a host that is not this machine's
+    or a port in use raises ConfigError at once (viser would retry or wait, and an
+    explicit port would silently become the next one). ``port`` None = the default, which
+    may move to the next free port (the URL printed says where). Returns the port to use."""
+    import errno
+    import socket
+
+    want = default_port if port is None else port
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as sock:
+        try:
+            sock.bind((host, want))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                if port is None:
+                    return want  # the default port: viser takes the next free one
+                raise ConfigError(
+                    f"--port {port}: in use on {host}; allowed: a free port in [1, 65535], "
+                    "or 0 for any free port"
+                ) from None
+            raise ConfigError(
+                f"--host {host}: cannot bind ({exc.strerror}); {_HOST_ALLOWED}"
+            ) from None
+    return want
+
+
+def add_range_check_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--no-range-check",
+        dest="range_check",
+        action="store_false",
+        help="accept poses outside the scene's ranges (joint limits, ψ/θ/φ/z ranges, "
+        "placement ranges), for studies beyond them",
+    )
+
+
 def add_scene_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "scene", nargs="?", default=None, help="scene TOML file (default: the paper's scene)"
@@ -50,11 +173,22 @@ def add_pose_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pose", help="start from a named pose of the scene file ([[poses]] name)")
     for fld, opt in _POSE_OPTS.items():
         unit = Q_UNITS[Q_FIELDS.index(fld)]
-        p.add_argument(f"--{opt}", type=float, dest=fld, help=f"{fld} [{unit}]")
+        lo, hi = (to_edge_units(fld, v) for v in Q_DOMAIN[fld])
+        p.add_argument(
+            f"--{opt}", dest=fld, help=f"{fld} [{unit}]",
+            type=number(unit, lo, hi, note="the scene's range applies unless --no-range-check"),
+        )  # fmt: skip
+    add_range_check_argument(p)
+
+
+#: configuration field -> the option that sets it, as error messages name it
+POSE_OPTION_NAMES = {fld: f"--{opt}" for fld, opt in _POSE_OPTS.items()}
 
 
 def pose_from_args(scene, args) -> Configuration:
-    """The scene's pose, or a named one, overridden by explicit options (edge units)."""
+    """The scene's pose, or a named one, overridden by explicit options (edge units);
+    outside the scene's ranges it raises ConfigError naming the option, unless
+    ``--no-range-check``."""
     base = scene.pose
     if getattr(args, "pose", None):
         try:
@@ -66,13 +200,25 @@ def pose_from_args(scene, args) -> Configuration:
         for fld in _POSE_OPTS
         if getattr(args, fld, None) is not None
     }
-    return base.replace(**changes)
+    cfg = base.replace(**changes)
+    if getattr(args, "range_check", True):
+        scene.check_pose(cfg, names=POSE_OPTION_NAMES)
+    return cfg
 
 
 def _load(args):
     from kinematics.config import load_scene
 
-    return load_scene(args.scene)
+    return load_scene(args.scene, range_check=getattr(args, "range_check", True))
+
+
+def require_finite(what: str, *values) -> None:
+    """Raise ConfigError when a result is not finite (never print NaN as a number)."""
+    import numpy as np
+
+    for v in values:
+        if not np.isfinite(np.asarray(v, dtype=np.float64)).all():
+            raise ConfigError(f"{what}: the result is not a finite number at this input")
 
 
 # ---------------------------------------------------------------------------------- check
@@ -80,6 +226,8 @@ def _load(args):
 
 def cmd_check(args) -> int:
     """Interference and tripod limits of one pose (Section 8, problem 1)."""
+    import numpy as np
+
     from kinematics.interference import check_detail
     from kinematics.limits import tripod_limits
     from kinematics.model import CellModel
@@ -90,6 +238,12 @@ def cmd_check(args) -> int:
     q = cfg.as_array()[None, :]
     rep = check_detail(model, q)[0]
     lim = tripod_limits(scene.tripod, q)
+    if not all(np.isfinite(a).all() for a in (rep.clearance, lim.legs, lim.det)):
+        raise ConfigError(
+            f"the kinematics are undefined at ψ = {to_edge_units('psi', cfg.psi):g} deg, "
+            f"θ = {to_edge_units('theta', cfg.theta):g} deg (cos ψ·cos θ = -1: α of eq. 1 is "
+            "0/0); no clearance to report"
+        )
     colliding = rep.colliding
     imin = rep.min_index
     result = {

@@ -8,14 +8,44 @@ import argparse
 from .reproduce import _reproduce
 from .trajectory_cmd import register as _trajectory
 
+#: port of ``view`` without --port; if it is busy the viewer takes the next free one
+DEFAULT_PORT = 8080
+
+
+def add_server_arguments(p: argparse.ArgumentParser) -> None:
+    """--host and --port of a command that starts the viewer (checked by
+    :func:`viewer.cli.check_bind` before the heavy start-up)."""
+    from .cli import host_address, port_number
+
+    p.add_argument("--host", default="127.0.0.1", type=host_address,
+                   help="bind address: an IP address of this machine or localhost "
+                   "(default 127.0.0.1)")  # fmt: skip
+    p.add_argument("--port", type=port_number, default=None,
+                   help=f"port 0-65535 (0 = any free); a busy --port is an error (exit 2); "
+                   f"without --port: {DEFAULT_PORT}, or the next free one if it is busy "
+                   "(the printed URL says which)")  # fmt: skip
+
+
+def server_port(args) -> int:
+    """Check --host / --port at once (exit 2 on a bad host or a busy explicit port)."""
+    from .cli import check_bind
+
+    return check_bind(args.host, args.port, DEFAULT_PORT)
+
+
+def moved_note(args, url_port: int) -> str:
+    """'' or a note that the default port was busy and the server took another."""
+    if args.port is None and url_port != DEFAULT_PORT:
+        return f" (port {DEFAULT_PORT} is in use: serving on {url_port})"
+    return ""
+
 
 def _view(sub: argparse._SubParsersAction) -> None:
-    from .cli import add_scene_argument
+    from .cli import add_range_check_argument, add_scene_argument
 
     p = sub.add_parser("view", help="interactive 3-D viewer in the browser (viser)")
     add_scene_argument(p)
-    p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free)")
+    add_server_arguments(p)
     p.add_argument("--layers", default=None, help="directory of covering layers")
     p.add_argument("--pose", default=None, help="start at a named pose of the scene file")
     p.add_argument(
@@ -23,11 +53,13 @@ def _view(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="build the scene, run one interference update, print a summary and exit",
     )
+    add_range_check_argument(p)
 
     def run(args):
+        port = server_port(args)  # before importing viser and compiling anything
         from .app import run_from_args
 
-        return run_from_args(args)
+        return run_from_args(args, port=port)
 
     p.set_defaults(func=run)
 
@@ -53,7 +85,7 @@ class TqdmProgress:
 
 
 def _covering(sub: argparse._SubParsersAction) -> None:
-    from .cli import add_scene_argument
+    from .cli import add_scene_argument, number
 
     p = sub.add_parser(
         "covering",
@@ -62,8 +94,9 @@ def _covering(sub: argparse._SubParsersAction) -> None:
     add_scene_argument(p)
     p.add_argument("--robot", choices=("tripod", "serial", "all"), default="all")
     p.add_argument("--out", default=None, help="directory (default assets/coverings/<scene>/)")
-    p.add_argument("--delta-mm", type=float, help="accuracy δ [mm] (scene: covering.delta_mm)")
-    p.add_argument("--angle-limit-deg", type=float,
+    p.add_argument("--delta-mm", type=number("mm", 0.0, 200.0, lo_open=True),
+                   help="accuracy δ [mm] (scene: covering.delta_mm)")  # fmt: skip
+    p.add_argument("--angle-limit-deg", type=number("deg", 0.0, 180.0, lo_open=True),
                    help="ψ, θ ∈ ±this [deg] (scene: tripod.psi/theta ranges)")  # fmt: skip
     p.add_argument(
         "--det-sign",
@@ -161,17 +194,24 @@ def _covering(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+#: a placement map has at most this many placements (x × y × λ)
+MAX_MAP_PLACEMENTS = 10**7
+
+
 def _placement(sub: argparse._SubParsersAction) -> None:
-    from .cli import add_scene_argument
+    from .cli import add_range_check_argument, add_scene_argument, number
+
+    mm = number("mm", -1e5, 1e5)
+    deg = number("deg", -3600.0, 3600.0)
 
     p = sub.add_parser(
         "placement",
         help="distance between the technological areas for placements (problem 2, eq. 56)",
     )
     add_scene_argument(p)
-    p.add_argument("--x-mm", type=float, help="x_s of one placement [mm]")
-    p.add_argument("--y-mm", type=float, help="y_s [mm]")
-    p.add_argument("--lambda-deg", type=float, help="λ [deg]")
+    p.add_argument("--x-mm", type=mm, help="x_s of one placement [mm]")
+    p.add_argument("--y-mm", type=mm, help="y_s [mm]")
+    p.add_argument("--lambda-deg", type=deg, help="λ [deg]")
     p.add_argument(
         "--pose",
         action="append",
@@ -179,9 +219,9 @@ def _placement(sub: argparse._SubParsersAction) -> None:
         help="a named pose of the scene (repeatable); default: the Fig. 13 poses",
     )
     p.add_argument("--map", action="store_true", help="classify a grid of placements")
-    p.add_argument("--x-range-mm", type=float, nargs=3, metavar=("MIN", "MAX", "STEP"))
-    p.add_argument("--y-range-mm", type=float, nargs=3, metavar=("MIN", "MAX", "STEP"))
-    p.add_argument("--lambdas-deg", type=float, nargs="+", help="λ values of the map [deg]")
+    p.add_argument("--x-range-mm", type=mm, nargs=3, metavar=("MIN", "MAX", "STEP"))
+    p.add_argument("--y-range-mm", type=mm, nargs=3, metavar=("MIN", "MAX", "STEP"))
+    p.add_argument("--lambdas-deg", type=deg, nargs="+", help="λ values of the map [deg]")
     p.add_argument(
         "--swept",
         action="store_true",
@@ -202,6 +242,7 @@ def _placement(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="out", help="directory for the map files (default ./out)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")  # fmt: skip
+    add_range_check_argument(p)
 
     def run(args):
         import json
@@ -240,9 +281,20 @@ def _placement(sub: argparse._SubParsersAction) -> None:
             pr = scene.placement_ranges
             xr = args.x_range_mm or (pr.x_range[0] / MM, pr.x_range[1] / MM, 50.0)
             yr = args.y_range_mm or (pr.y_range[0] / MM, pr.y_range[1] / MM, 50.0)
+            lams_deg = args.lambdas_deg or list(range(0, 360, 45))
+            n = len(lams_deg)
+            for opt, (lo, hi, step) in (("--x-range-mm", xr), ("--y-range-mm", yr)):
+                if not (lo <= hi and step > 0):
+                    raise ConfigError(f"{opt} {lo:g} {hi:g} {step:g}: need MIN <= MAX and "
+                                      "STEP > 0 mm")  # fmt: skip
+                n *= int((hi - lo) // step) + 1
+            if n > MAX_MAP_PLACEMENTS:
+                raise ConfigError(f"--x-range-mm, --y-range-mm, --lambdas-deg: {n:.3g} "
+                                  f"placements; allowed: at most {MAX_MAP_PLACEMENTS:.0e} "
+                                  "(take larger steps)")  # fmt: skip
             xs = np.arange(xr[0], xr[1] + 1e-9, xr[2]) * MM
             ys = np.arange(yr[0], yr[1] + 1e-9, yr[2]) * MM
-            lams = np.array(args.lambdas_deg or list(range(0, 360, 45)), dtype=float) * DEG
+            lams = np.array(lams_deg, dtype=float) * DEG
             bar = TqdmProgress("placement map", disable=args.quiet)
             try:
                 dist = checker.map(xs, ys, lams, progress=bar)
@@ -268,6 +320,10 @@ def _placement(sub: argparse._SubParsersAction) -> None:
                 if None in (args.x_mm, args.y_mm, args.lambda_deg):
                     raise ConfigError("give all of --x-mm, --y-mm, --lambda-deg")
                 cases = [("given", args.x_mm * MM, args.y_mm * MM, args.lambda_deg * DEG, "")]
+                if args.range_check:
+                    given = scene.pose.replace(x_s=cases[0][1], y_s=cases[0][2], lam=cases[0][3])
+                    scene.check_pose(given, names={"x_s": "--x-mm", "y_s": "--y-mm",
+                                                   "lam": "--lambda-deg"})  # fmt: skip
             else:
                 names = args.pose or [p.name for p in scene.poses if p.expect in
                                       ("safe", "possible", "intersect")]  # fmt: skip

@@ -47,16 +47,10 @@ def edge_value(field: str, si: float) -> float:
 
 
 def slider_ranges(view: CellView) -> dict[str, tuple[float, float]]:
-    """Slider limits (SI) from the scene file, widened to contain every named pose."""
+    """Slider limits (SI): the scene's pose ranges (:meth:`Scene.pose_ranges`), widened to
+    contain every named pose (which lie outside them only with ``range_check=False``)."""
     sc = view.scene
-    tp, ss, pr = sc.tripod, sc.serial, sc.placement_ranges
-    r = {
-        "z": tp.z_range, "psi": tp.psi_range, "theta": tp.theta_range, "phi": tp.phi_range,
-        "theta1": (ss.joint_min[0], ss.joint_max[0]),
-        "theta2": (ss.joint_min[1], ss.joint_max[1]),
-        "theta3": (ss.joint_min[2], ss.joint_max[2]),
-        "x_s": pr.x_range, "y_s": pr.y_range, "lam": pr.lam_range,
-    }  # fmt: skip
+    r = {f: (lo, hi) for f, (lo, hi, _) in zip(Q_FIELDS, sc.pose_ranges(), strict=True)}
     for cfg in [view.home, sc.pose, *(p.config for p in sc.poses)]:
         for f in Q_FIELDS:
             v = getattr(cfg, f)
@@ -83,7 +77,7 @@ class CellGui:
         self._guard = threading.local()
         self.sliders: dict[str, viser.GuiSliderHandle[float]] = {}
         self.folders: dict[str, viser.GuiFolderHandle] = {}
-        ranges = slider_ranges(view)
+        self._ranges = ranges = slider_ranges(view)
         names = [p.name for p in view.scene.poses]
 
         self.folders["Poses"] = folder = gui.add_folder("Poses")
@@ -136,10 +130,14 @@ class CellGui:
         return getattr(self._guard, "on", False)
 
     def _slider_callback(self, f: str):
+        lo, hi = self._ranges[f]
+
         def cb(event) -> None:
             if self._syncing:
                 return
-            self.view.set_pose(**{f: from_edge_units(f, float(event.target.value))})
+            # clamped to the SI range: a slider end rounded to 1e-6 mm / deg may lie outside
+            v = min(max(from_edge_units(f, float(event.target.value)), lo), hi)
+            self.view.set_pose(**{f: v})  # type: ignore[arg-type]  # (a pose field, no keyword)
 
         return cb
 

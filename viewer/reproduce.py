@@ -134,6 +134,44 @@ def ratio_verdict(ratios: list[float]) -> str:
     return "differs"
 
 
+#: δ of the paper's coverings (Section 6) and of a full run
+PAPER_DELTA = 5 * MM
+#: rows whose numbers (and so verdicts) depend on the coverings' δ: volumes, areas, link
+#: checks at the lattice nodes, problem 2 (its threshold D_link + √2·δ and the areas)
+DELTA_ROWS = ("1", "1z", "2", "2i", "3", "3r", "3p", "4", "4g", "5", "6",
+              "7a", "7at", "7b", "7bt", "9a", "9b", "9c", "9s")  # fmt: skip
+
+
+def mark_coarse_delta(rows: list[Row], delta: float, link_diameter: float) -> list[Row]:
+    """Say, in every δ-dependent row, that a δ coarser than the paper's 5 mm (``--quick``)
+    moves its numbers: the note starts with why, and a verdict other than "agrees" / "no
+    paper number" / "n/a" gets "(coarse δ)" — a difference there is not a finding."""
+    if delta <= PAPER_DELTA * (1 + 1e-12):
+        return rows
+    d, d0 = delta / MM, PAPER_DELTA / MM
+    thr, thr0 = (link_diameter + math.sqrt(2) * delta) / MM, (link_diameter / MM
+                                                              + math.sqrt(2) * d0)  # fmt: skip
+    out = []
+    for r in rows:
+        if r.id in DELTA_ROWS:
+            if r.id.startswith("9"):
+                why = (f"Coarse δ = {d:g} mm (--quick; the paper uses {d0:g} mm): the "
+                       f"threshold D_link + √2δ is {thr:.1f} mm instead of {thr0:.1f} mm and "
+                       "the areas are a voxel layer thicker, so the verdict can differ from "
+                       "the paper's because of δ alone; run without --quick. ")  # fmt: skip
+            else:
+                why = (f"Coarse δ = {d:g} mm (--quick; the paper uses {d0:g} mm): certain "
+                       "volumes shrink and possible ones grow by about a δ-thick boundary "
+                       "layer, and the lattice is coarser, so these figures and the verdict "
+                       "differ from the paper's because of δ; run without --quick. ")  # fmt: skip
+            verdict = r.verdict
+            if not verdict.startswith(("agrees", "no paper number", "n/a")):
+                verdict += " (coarse δ)"
+            r = dataclasses.replace(r, verdict=verdict, note=why + r.note)
+        out.append(r)
+    return out
+
+
 def fmt_ratio(r: float) -> str:
     r = r + 0.0  # no "-0.00"
     return f"{r:.2f}" if abs(r) >= 0.1 or r == 0 else f"{r:.2e}"
@@ -286,7 +324,8 @@ class Reproduction:
             log.info("%s: %.1f s", name, self.timings[name])
             done += w
         self.timings["total"] = time.perf_counter() - t_all
-        self.rows = self.build_rows()
+        self.rows = mark_coarse_delta(self.build_rows(), self.settings.delta,
+                                      self.scene.tripod.link_diameter)  # fmt: skip
         if self.progress is not None:
             self.progress(1.0, "done")
         return self.rows

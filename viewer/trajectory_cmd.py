@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 from kinematics.params import MM
+
+from .cli import integer, number
 
 _PLAN_HELP = "KEY=VALUE[,KEY=VALUE...] in file columns, e.g. z_mm=300,theta1_deg=45"
 
@@ -18,27 +21,33 @@ _PLAN_HELP = "KEY=VALUE[,KEY=VALUE...] in file columns, e.g. z_mm=300,theta1_deg
 def _scene(args):
     from kinematics.config import load_scene
 
-    return load_scene(args.scene)
+    return load_scene(args.scene, range_check=args.range_check)
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
+    from .cli import add_range_check_argument
+
     p.add_argument("--scene", default=None, help="scene TOML file (default: the paper's scene)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_range_check_argument(p)
+
+
+_POSITIVE_MM = number("mm", 0.0, 1e4, lo_open=True)
 
 
 def _add_check_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--margin-mm",
-        type=float,
+        type=_POSITIVE_MM,
         default=5.0,
         help="target bound on any link point's motion per sample step (default 5)",
     )
     p.add_argument(
-        "--floor-mm", type=float, default=0.01,
+        "--floor-mm", type=_POSITIVE_MM, default=0.01,
         help="refinement floor: no bisection below this motion (default 0.01)",
     )  # fmt: skip
-    p.add_argument("--safety-mm", type=float, default=0.0,
+    p.add_argument("--safety-mm", type=number("mm", 0.0, 1e4), default=0.0,
                    help="clearance required; less counts as a collision (default 0)")  # fmt: skip
 
 
@@ -107,9 +116,11 @@ def run_check(args) -> int:
     from kinematics.trajectory_check import check_trajectory
 
     scene = _scene(args)
-    traj = load_trajectory(args.file, scene)
-    if args.margin_mm <= 0 or args.floor_mm <= 0 or args.safety_mm < 0:
-        raise ConfigError("--margin-mm, --floor-mm must be > 0 mm, --safety-mm >= 0 mm")
+    traj = load_trajectory(args.file, scene, range_check=args.range_check)
+    if args.floor_mm > args.margin_mm:
+        raise ConfigError(
+            f"--floor-mm {args.floor_mm:g}: must be <= --margin-mm ({args.margin_mm:g} mm)"
+        )
     bar = _progress(f"check {traj.name}", args.quiet or args.json)
     try:
         rep = check_trajectory(scene, traj, margin=args.margin_mm * MM, floor=args.floor_mm * MM,
@@ -124,10 +135,13 @@ def run_check(args) -> int:
     return exit_code(rep)
 
 
-def parse_pose(scene, base_name: str | None, items: list[str] | None, which: str):
+def parse_pose(
+    scene, base_name: str | None, items: list[str] | None, which: str, range_check: bool = True
+):
     """A Configuration: the named pose (default: the scene's pose) with KEY=VALUE
-    overrides in file-column units (``z_mm=300``)."""
-    from kinematics.params import ConfigError, Configuration
+    overrides in file-column units (``z_mm=300``); finite, and in the scene's ranges
+    unless ``range_check`` is False (ConfigError naming ``--<which> KEY``)."""
+    from kinematics.params import Q_FIELDS, ConfigError, Configuration
     from kinematics.trajectory import COLUMNS
 
     base = scene.pose
@@ -150,9 +164,18 @@ def parse_pose(scene, base_name: str | None, items: list[str] | None, which: str
             v = float(value)
         except ValueError:
             raise ConfigError(f"--{which}: {key} = {value.strip()!r} is not a number") from None
-        j, unit, _ = COLUMNS[key]
+        j, unit, u = COLUMNS[key]
+        if not math.isfinite(v):
+            raise ConfigError(f"--{which}: {key} = {v} {u}: must be a finite number")
         q[j] = v * unit
-    return Configuration.from_array(q)
+    try:
+        cfg = Configuration.from_array(q)
+    except ConfigError as exc:
+        raise ConfigError(f"--{which}: {exc}") from None
+    if range_check:
+        names = {Q_FIELDS[j]: f"--{which} {k}" for k, (j, _, _) in COLUMNS.items()}
+        scene.check_pose(cfg, names=names)
+    return cfg
 
 
 def run_plan(args) -> int:
@@ -162,11 +185,10 @@ def run_plan(args) -> int:
     from kinematics.trajectory_check import check_trajectory
 
     scene = _scene(args)
-    start = parse_pose(scene, args.start_pose, args.start, "start")
-    goal = parse_pose(scene, args.goal_pose, args.goal, "goal")
-    for name in ("safety_mm", "margin_mm", "speed_mm_s"):
-        if getattr(args, name) <= 0:
-            raise ConfigError(f"--{name.replace('_', '-')} must be > 0")
+    start = parse_pose(scene, args.start_pose, args.start, "start", args.range_check)
+    goal = parse_pose(scene, args.goal_pose, args.goal, "goal", args.range_check)
+    if args.max_nodes < args.nodes:
+        raise ConfigError(f"--max-nodes {args.max_nodes}: must be >= --nodes ({args.nodes})")
     bar = _progress("plan", args.quiet or args.json)
     try:
         res = plan(
@@ -184,7 +206,7 @@ def run_plan(args) -> int:
             f"{res.edges} edges checked, clearance > {args.safety_mm:g} mm"
         )
         path = save_trajectory(res.trajectory, args.out, comment=comment)
-        rep = check_trajectory(scene, load_trajectory(path, scene))
+        rep = check_trajectory(scene, load_trajectory(path, scene, range_check=args.range_check))
         out.update({
             "file": str(path), "straight_line_free": res.straight_free, "nodes": res.nodes,
             "edges_checked": res.edges, "samples": res.samples, "seconds": res.seconds,
@@ -215,17 +237,22 @@ def run_plan(args) -> int:
 
 
 def run_view(args) -> int:
+    from .commands import moved_note, server_port
+
+    port = server_port(args)  # before importing viser and compiling anything
     from .cell_view import CellView
 
-    view = CellView(args.scene, host=args.host, port=args.port, background_layers=not args.once)
+    view = CellView(args.scene, host=args.host, port=port, background_layers=not args.once,
+                    range_check=args.range_check)  # fmt: skip
     try:
+        note = moved_note(args, view.server.get_port())
         rep = view.load_trajectory(args.file)
         if args.once:
             view.player.seek(rep.first_collision.first if rep.first_collision else 0.0)
-            print("\n".join([f"multirobot trajectory view: {view.url}", *report_lines(rep),  # noqa: T201
-                             (view.last or view.update()).text()]))  # fmt: skip
+            print("\n".join([f"multirobot trajectory view: {view.url}{note}",  # noqa: T201
+                             *report_lines(rep), (view.last or view.update()).text()]))  # fmt: skip
             return 0
-        print(f"multirobot trajectory view: open {view.url}  (Ctrl-C to stop)")  # noqa: T201
+        print(f"multirobot trajectory view: open {view.url}{note}  (Ctrl-C to stop)")  # noqa: T201
         view.serve()
     finally:
         view.close()
@@ -234,6 +261,9 @@ def run_view(args) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``trajectory`` with its actions check / plan / view."""
+    from .cli import add_range_check_argument
+    from .commands import add_server_arguments
+
     p = sub.add_parser("trajectory", help="check, plan or play trajectories of both robots")
     acts = p.add_subparsers(dest="action", required=True)
 
@@ -250,12 +280,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     pl.add_argument("--goal-pose", help="goal: a named pose of the scene")
     pl.add_argument("--goal", action="append", help="goal values: " + _PLAN_HELP)
     pl.add_argument("--out", required=True, help="trajectory file to write (.toml or .csv)")
-    pl.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    pl.add_argument("--nodes", type=int, default=1000, help="initial roadmap nodes (1000)")
-    pl.add_argument("--max-nodes", type=int, default=16000, help="give up beyond (16000)")
-    pl.add_argument("--safety-mm", type=float, default=1.0, help="clearance required (1 mm)")
-    pl.add_argument("--margin-mm", type=float, default=5.0, help="edge sampling margin (5 mm)")
-    pl.add_argument("--speed-mm-s", type=float, default=200.0,
+    pl.add_argument("--seed", type=integer(0, 2**63 - 1), default=0,
+                    help="random seed (default 0)")  # fmt: skip
+    pl.add_argument("--nodes", type=integer(2, 10**7), default=1000,
+                    help="initial roadmap nodes (1000)")  # fmt: skip
+    pl.add_argument("--max-nodes", type=integer(2, 10**7), default=16000,
+                    help="give up beyond (16000)")  # fmt: skip
+    pl.add_argument("--safety-mm", type=_POSITIVE_MM, default=1.0,
+                    help="clearance required (1 mm)")  # fmt: skip
+    pl.add_argument("--margin-mm", type=_POSITIVE_MM, default=5.0,
+                    help="edge sampling margin (5 mm)")  # fmt: skip
+    pl.add_argument("--speed-mm-s", type=number("mm/s", 0.0, 1e6, lo_open=True), default=200.0,
                     help="link-point speed bound for the timing (200 mm/s)")  # fmt: skip
     _add_common(pl)
     pl.set_defaults(func=run_plan)
@@ -263,8 +298,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     v = acts.add_parser("view", help="play a trajectory in the 3-D viewer")
     v.add_argument("file", help="trajectory file (.toml or .csv)")
     v.add_argument("--scene", default=None, help="scene TOML file (default: the paper's scene)")
-    v.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
-    v.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free)")
+    add_server_arguments(v)
+    add_range_check_argument(v)
     v.add_argument(
         "--once", action="store_true",
         help="load, check, go to the first collision (or t = 0), print, exit",
