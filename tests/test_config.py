@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import logging
 import math
 import re
 import sys
@@ -26,7 +27,9 @@ from kinematics.config import (
 from kinematics.params import (
     DEG,
     MM,
+    Q_DOMAIN,
     Q_FIELDS,
+    RANGE_TOL,
     ConfigError,
     Configuration,
     Scene,
@@ -427,3 +430,175 @@ def test_dataclass_validation_names_field_and_unit():
             make()
     with pytest.raises(dataclasses.FrozenInstanceError):
         TripodParams().leg_min = 0.1  # type: ignore[misc]
+
+
+# ----------------------------------------------------------------------------------------
+# missing keys: an error, or a default said once
+
+
+def _defaults_logged(caplog, data, source, level=logging.WARNING) -> list[str]:
+    """Messages of kinematics.config at ``level`` while reading ``data``."""
+    caplog.clear()
+    with caplog.at_level(logging.DEBUG, logger="kinematics.config"):
+        scene_from_dict(copy.deepcopy(data), source=source)
+    return [r.getMessage() for r in caplog.records if r.levelno == level]
+
+
+def test_the_paper_file_takes_no_default(caplog):
+    with caplog.at_level(logging.DEBUG, logger="kinematics.config"):
+        load_scene()
+    assert not [r for r in caplog.records if "default" in r.getMessage()]
+
+
+def test_every_default_is_logged_once(caplog, paper_dict):
+    msgs = _defaults_logged(caplog, {}, "empty-once.toml")
+    assert len(msgs) == 1, msgs
+    msg = msgs[0]
+    # every key of every table, with its unit and value, and the missing tables
+    for key in ("tripod.base_radius_mm = 400", "tripod.psi_min_deg = -90",
+                "serial.link_lengths_mm = [400, 265, 35]", "turntable.thickness_mm = 40",
+                "covering.delta_mm = 5", "placement.x_min_mm = -1000", "pose.z_mm = 500",
+                "placement.lambda_deg = 150", "[tripod] (the whole table", "[covering]",
+                "schema_version = 1"):  # fmt: skip
+        assert key in msg, (key, msg)
+    # the count is the list's length, and the list names every key of the paper's tables
+    n = int(re.search(r": (\d+) key\(s\)", msg)[1])
+    entries = msg.split("quietly): ", 1)[1].split("; ")
+    assert n == len(entries)
+    for table, keys in paper_dict.items():
+        if isinstance(keys, dict):
+            for k in keys:
+                assert any(e.split(" = ")[0].endswith(f".{k}") for e in entries), (table, k)
+    assert 'defaults = "built-in"' in msg  # how to take them quietly
+    # the same file again in this process: said once
+    assert _defaults_logged(caplog, {}, "empty-once.toml") == []
+    # one key left out of the paper's file: exactly that key
+    data = copy.deepcopy(paper_dict)
+    del data["tripod"]["link_diameter_mm"]
+    msgs = _defaults_logged(caplog, data, "no-diameter.toml")
+    assert len(msgs) == 1 and msgs[0].endswith(": tripod.link_diameter_mm = 30")
+    assert msgs[0].startswith("no-diameter.toml: 1 key(s) not in the file took built-in")
+
+
+def test_defaults_asked_for_are_info(caplog, paper_dict):
+    data = {"defaults": "built-in", "tripod": {"tool_offset_mm": 120}}
+    assert _defaults_logged(caplog, data, "asked.toml", logging.WARNING) == []
+    info = _defaults_logged(caplog, data, "asked2.toml", logging.INFO)
+    assert len(info) == 1 and "tripod.base_radius_mm = 400" in info[0]
+    assert "tripod.tool_offset_mm" not in info[0]
+    sc = scene_from_dict(copy.deepcopy(data), source="asked3.toml")
+    assert sc.tripod.tool_offset == pytest.approx(0.12)
+    with pytest.raises(ConfigError, match=re.escape("defaults = 'paper': the only value")):
+        scene_from_dict({"defaults": "paper"})
+
+
+HALF = [
+    ("tripod", "leg_max_mm", "tripod.leg_max_mm: missing while tripod.leg_min_mm is given"),
+    ("tripod", "psi_min_deg", "tripod.psi_min_deg: missing while tripod.psi_max_deg is given"),
+    ("tripod", "z_max_mm", "tripod.z_max_mm: missing while tripod.z_min_mm"),
+    ("tripod", "theta_max_deg", "tripod.theta_max_deg: missing"),
+    ("tripod", "phi_min_deg", "tripod.phi_min_deg: missing"),
+    ("tripod", "joint_angle_max_deg", "tripod.joint_angle_max_deg: missing"),
+    ("serial", "joint_min_deg", "serial.joint_min_deg: missing while serial.joint_max_deg"),
+    ("placement", "x_max_mm", "placement.x_max_mm: missing while placement.x_min_mm"),
+    ("placement", "y_min_mm", "placement.y_min_mm: missing"),
+    ("placement", "lambda_min_deg", "placement.lambda_min_deg: missing"),
+]
+
+
+@pytest.mark.parametrize(("table", "key", "expect"), HALF)
+def test_half_a_range_is_an_error(paper_dict, table, key, expect):
+    data = copy.deepcopy(paper_dict)
+    del data[table][key]
+    with pytest.raises(ConfigError, match=re.escape(expect)) as exc:
+        scene_from_dict(data)
+    assert "both ends of a range or neither" in str(exc.value)
+    # both ends missing: the built-in range, said
+    other = key.replace("_min_", "_max_") if "_min_" in key else key.replace("_max_", "_min_")
+    if key in ("leg_max_mm",):
+        other = "leg_min_mm"
+    del data[table][other]
+    scene_from_dict(data, source=f"both-{key}.toml")
+
+
+def test_names_of_poses_and_obstacles_are_required(paper_dict):
+    data = copy.deepcopy(paper_dict)
+    del data["poses"][2]["name"]
+    with pytest.raises(ConfigError, match=re.escape("poses[2].name: missing (required")):
+        scene_from_dict(data)
+    data = copy.deepcopy(paper_dict)
+    data["obstacles"] = [{"min_mm": [0, 0, 0], "max_mm": [1, 1, 1]}]
+    with pytest.raises(ConfigError, match=re.escape("obstacles[0].name: missing (required")):
+        scene_from_dict(data)
+    # expect is optional (no expected outcome), not a default
+    data = copy.deepcopy(paper_dict)
+    del data["poses"][0]["expect"]
+    assert scene_from_dict(data).poses[0].expect == ""
+
+
+# ----------------------------------------------------------------------------------------
+# poses inside the scene's ranges
+
+
+@pytest.mark.parametrize(
+    ("edit", "expect"),
+    [
+        (lambda d: d["pose"].update(theta1_deg=500),
+         "pose.theta1_deg = 500 deg: outside the scene's range [30, 60] deg "
+         "(serial.joint_[min|max]_deg[0]"),
+        (lambda d: d["pose"].update(psi_deg=170),
+         "pose.psi_deg = 170 deg: outside the scene's range [-90, 90] deg (tripod.psi_"),
+        (lambda d: d["placement"].update(x_mm=1500),
+         "placement.x_mm = 1500 mm: outside the scene's range [-1000, 1000] mm"),
+        (lambda d: d["poses"][1].update(theta2_deg=20),
+         "poses[1] (Fig. 12b: no intersection).theta2_deg = 20 deg: outside the scene's "
+         "range [30, 60] deg"),
+        (lambda d: d["tripod"].update(phi_max_deg=60),
+         "pose.phi_deg = 78 deg: outside the scene's range [0, 60] deg (tripod.phi_"),
+    ],
+)  # fmt: skip
+def test_poses_outside_the_ranges(paper_dict, tmp_path, edit, expect):
+    data = copy.deepcopy(paper_dict)
+    edit(data)
+    with pytest.raises(ConfigError, match=re.escape(expect)):
+        scene_from_dict(data)
+    sc = scene_from_dict(copy.deepcopy(data), range_check=False)  # a study beyond them
+    assert len(sc.poses) == len(data["poses"])
+    path = tmp_path / "study.toml"
+    path.write_text(to_toml(data), encoding="utf-8")
+    with pytest.raises(ConfigError, match=re.escape(expect)):
+        load_scene(path)
+    assert load_scene(path, range_check=False).pose == sc.pose
+
+
+def test_pose_ranges_and_check_pose():
+    sc = load_scene()
+    rng = sc.pose_ranges()
+    assert [r[:2] for r in rng] == [
+        sc.tripod.z_range, sc.tripod.psi_range, sc.tripod.theta_range, sc.tripod.phi_range,
+        *((sc.serial.joint_min[i], sc.serial.joint_max[i]) for i in range(3)),
+        sc.placement_ranges.x_range, sc.placement_ranges.y_range, sc.placement_ranges.lam_range,
+    ]  # fmt: skip
+    # every end of every range is accepted (up to the documented slack), just past is not
+    for f, (lo, hi, _) in zip(Q_FIELDS, rng):
+        for v in (lo, hi, lo - 0.5 * RANGE_TOL, hi + 0.5 * RANGE_TOL):
+            sc.check_pose(sc.pose.replace(**{f: v}))
+        for v in (lo - 1e-6, hi + 1e-6):
+            with pytest.raises(ConfigError, match=re.escape(f"pose.{f} = ")):
+                sc.check_pose(sc.pose.replace(**{f: v}))
+    with pytest.raises(ConfigError, match=re.escape("--my-opt = 61 deg")):
+        sc.check_pose(sc.pose.replace(theta1=61 * DEG), names={"theta1": "--my-opt"})
+
+
+def test_configuration_domain():
+    """Outside Q_DOMAIN nothing is computed, whatever the scene (sin/cos accuracy)."""
+    with pytest.raises(ConfigError, match=re.escape("pose.lam = 5.72958e+301 deg: outside "
+                                                    "[-3600 deg, 3600 deg]")):  # fmt: skip
+        Configuration(lam=1e300)
+    with pytest.raises(ConfigError, match=re.escape("pose.z = 20000 mm: outside [-10000 mm")):
+        Configuration(z=20.0)
+    for f, (lo, hi) in Q_DOMAIN.items():
+        Configuration().replace(**{f: lo})
+        Configuration().replace(**{f: hi})
+        with pytest.raises(ConfigError, match=f"pose.{f} = "):
+            Configuration().replace(**{f: hi * (1 + 1e-12)})
