@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import subprocess
 import sys
 import types
@@ -22,7 +23,7 @@ from coverings.voxels import VoxelSet
 from kinematics.config import load_scene
 from kinematics.interference import check_detail
 from kinematics.model import LINK_NAMES
-from kinematics.params import MM, Q_FIELDS, from_edge_units, to_edge_units
+from kinematics.params import DEG, MM, Q_FIELDS, ConfigError, from_edge_units, to_edge_units
 from kinematics.tripod import frame1_transform
 from viewer import palette
 from viewer.cell_view import CellView
@@ -165,12 +166,48 @@ def test_unreachable_pose_is_explained(view, scene):
 
 def test_undefined_kinematics_do_not_break_the_view(view):
     before = view.bodies["leg1"][0].handle.position.copy()
-    s = view.set_pose(psi=0.0, theta=np.pi)  # α of eq. (1) is 0/0 there
+    # θ = 180° lies outside the scene's range: a study (range_check=False)
+    s = view.set_pose(psi=0.0, theta=np.pi, range_check=False)  # α of eq. (1) is 0/0 there
     assert not s.limits_ok and "undefined" in view.gui.status.content
     assert np.isfinite(view.bodies["leg1"][0].handle.position).all()
     assert np.allclose(view.bodies["leg1"][0].handle.position, before)
     view.reset()
     assert view.last.limits_ok
+
+
+def test_out_of_range_pose_raises_and_changes_nothing(view, scene):
+    before = view.config
+    sent = view.last
+    for fields, expect in [
+        (dict(theta1=500 * DEG), "pose.theta1 = 500 deg: outside the scene's range [30, 60] deg"),
+        (dict(psi=170 * DEG), "pose.psi = 170 deg: outside the scene's range [-90, 90] deg"),
+        (dict(lam=1e308), "pose.lam = "),  # outside the domain, with or without the check
+    ]:
+        with pytest.raises(ConfigError, match=re.escape(expect)):
+            view.set_pose(**fields)
+        assert view.config == before and view.last is sent
+    with pytest.raises(ConfigError, match="outside"):
+        view.set_pose(scene.pose.replace(z=0.8))
+    # a study beyond the limits, explicitly
+    s = view.set_pose(psi=170 * DEG, range_check=False)
+    assert s.config.psi == pytest.approx(170 * DEG)
+    with pytest.raises(ConfigError):
+        view.set_pose(lam=1e308, range_check=False)
+    view.reset()
+
+
+def test_view_without_range_check(scene, tmp_path):
+    start = scene.pose.replace(theta1=500 * DEG)
+    with pytest.raises(ConfigError, match=re.escape("start pose.theta1 = 500 deg")):
+        CellView(scene, port=0, pose=start, load_layers=False)
+    v = CellView(scene, port=0, pose=start, load_layers=False, range_check=False)
+    try:
+        assert v.config.theta1 == pytest.approx(500 * DEG)
+        assert v.set_pose(psi=170 * DEG).config.psi == pytest.approx(170 * DEG)
+        # the sliders widen to the start pose (and clamp back into it)
+        assert v.gui.sliders["theta1"].max == pytest.approx(500)
+    finally:
+        v.close()
 
 
 def test_scripted_api_syncs_sliders_and_frames(view, scene):
@@ -192,8 +229,10 @@ def test_scripted_api_syncs_sliders_and_frames(view, scene):
         u = (seg[i, 1] - seg[i, 0]) / np.linalg.norm(seg[i, 1] - seg[i, 0])
         assert np.allclose(outer.handle.position, seg[i, 0])
         assert np.allclose(inner.handle.position + view.leg_part_length * u, seg[i, 1])
-    # a slider moved beyond its range widens it instead of failing
-    view.set_pose(x_s=-1.5)
+    # beyond the scene's range: an error, or (a study, range_check=False) the slider widens
+    with pytest.raises(ConfigError, match=re.escape("pose.x_s = -1500 mm: outside")):
+        view.set_pose(x_s=-1.5)
+    view.set_pose(x_s=-1.5, range_check=False)
     assert view.gui.sliders["x_s"].min <= -1500
     with pytest.raises(KeyError):
         view.set_named_pose("no such pose")
