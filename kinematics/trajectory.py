@@ -261,7 +261,9 @@ def validate_waypoints(
 ) -> None:
     """Raise ConfigError naming the first bad waypoint (its label) and field: NaN, a time
     not strictly increasing, a value out of the scene's range (with unit and range; not
-    checked with ``range_check=False``, for studies outside the limits)."""
+    checked with ``range_check=False``, to read a file beyond them — but
+    :func:`kinematics.trajectory_check.check_trajectory` always checks: its motion bounds
+    hold within the ranges only)."""
     t = np.asarray(times, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
     if t.size < 2:
@@ -294,8 +296,9 @@ def validate_waypoints(
         where = labels[i] if Q_FIELDS[j] in given else f"{col} (constant, from the base pose)"
         raise ConfigError(
             f"{where}: {col} = {_edge(q[i, j], col)} outside the allowed range "
-            f"[{rng[j][0] / unit:g}, {rng[j][1] / unit:g}] {name} ({rng[j][2]}; "
-            "--no-range-check / range_check=False to compute it anyway)"
+            f"[{rng[j][0] / unit:g}, {rng[j][1] / unit:g}] {name} ({rng[j][2]}; the "
+            "certified check's motion bounds hold within the scene's ranges: widen them in "
+            "a scene file to study a motion beyond them)"
         )
 
 

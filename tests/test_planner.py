@@ -175,10 +175,11 @@ def test_cli_plan_writes_a_file_that_checks(tmp_path, capsys):
         (["--start", "theta1_deg=abc"], "theta1_deg = 'abc' is not a number"),
         (["--start", "theta1=40"], "expected KEY=VALUE"),
         (["--start-pose", "nope"], "--start-pose: no pose named 'nope'"),
-        (["--safety-mm", "0"], "--safety-mm must be > 0"),
+        (["--start", "theta1_deg=75"], "--start theta1_deg = 75 deg: outside the scene's range"),
     ],
 )
 def test_cli_plan_bad_input_exit_2(tmp_path, capsys, extra, words):
+    # (a non-positive --safety-mm is refused while parsing: tests/test_cli.py)
     code = main(["trajectory", "plan", "--scene", str(FIXTURE), "--goal-pose", GOAL,
                  "--out", str(tmp_path / "p.toml"), *extra])  # fmt: skip
     assert code == 2

@@ -486,9 +486,49 @@ def test_cli_bad_input_exit_2(capsys, tmp_path):
     code, _, err = run(capsys, "trajectory", "check", str(bad))
     assert code == 2
     assert "line 3" in err and "theta1_deg = 75 deg" in err and "[30, 60] deg" in err
+    with pytest.raises(SystemExit) as exc:  # refused while parsing
+        main(["trajectory", "check", str(EXAMPLES / "free_motion.toml"), "--margin-mm", "0"])
+    assert exc.value.code == 2
+    assert "argument --margin-mm: 0 mm: allowed: a finite number in (0, 10000] mm" in (
+        capsys.readouterr().err
+    )
+
+
+def test_out_of_range_file_reads_only_without_range_check(scene, tmp_path, capsys):
+    bad = tmp_path / "far.csv"
+    bad.write_text("t_s,theta1_deg,psi_deg\n0,40,0\n1,500,170\n")
+    with pytest.raises(ConfigError, match=r"line 3: psi_deg = 170 deg outside") as exc:
+        load_trajectory(bad, scene)
+    assert "motion bounds hold within the scene's ranges" in str(exc.value)
+    tr = load_trajectory(bad, scene, range_check=False)  # read, e.g. to plot it
+    assert tr.q[1, Q_FIELDS.index("theta1")] == pytest.approx(500 * DEG)
+    # but never checked: the certificate needs the ranges
+    with pytest.raises(ConfigError, match=r"waypoint 1: psi_deg = 170 deg"):
+        check_trajectory(scene, tr)
+    code, out, err = run(capsys, "trajectory", "check", str(bad))
+    assert code == 2 and out == "" and "psi_deg = 170 deg" in err
+    with pytest.raises(SystemExit) as se:
+        main(["trajectory", "check", str(bad), "--no-range-check"])
+    assert (
+        se.value.code == 2 and "unrecognized arguments: --no-range-check" in capsys.readouterr().err
+    )
+
+
+def test_cli_plan_start_goal_are_checked(capsys, tmp_path):
+    out = str(tmp_path / "p.toml")
+    for item, expect in [
+        ("theta1_deg=500", "--start theta1_deg = 500 deg: outside the scene's range [30, 60]"),
+        ("z_mm=nan", "--start: z_mm = nan mm: must be a finite number"),
+        ("lambda_deg=1e308", "--start: pose.lam = "),
+    ]:
+        code, _, err = run(capsys, "trajectory", "plan", "--out", out, "--start", item)
+        assert code == 2 and expect in err, err
+    code, _, err = run(capsys, "trajectory", "plan", "--out", out, "--nodes", "500",
+                       "--max-nodes", "100")  # fmt: skip
+    assert code == 2 and "--max-nodes 100: must be >= --nodes (500)" in err
     code, _, err = run(capsys, "trajectory", "check", str(EXAMPLES / "free_motion.toml"),
-                       "--margin-mm", "0")  # fmt: skip
-    assert code == 2 and "--margin-mm" in err
+                       "--margin-mm", "1", "--floor-mm", "2")  # fmt: skip
+    assert code == 2 and "--floor-mm 2: must be <= --margin-mm (1 mm)" in err
 
 
 def test_python_trajectory_out_of_range_is_refused(scene):

@@ -130,7 +130,8 @@ class CellView:
         range_check: poses outside the scene's ranges (:meth:`Scene.pose_ranges`: joint
             limits, ψ/θ/φ/z ranges, placement ranges) raise ConfigError in
             :meth:`set_pose` (and for the start pose); False allows them (studies beyond
-            the limits; the sliders still stop at the ranges).
+            the limits; the sliders still stop at the ranges). Trajectory files are always
+            checked: the certificate's motion bounds hold within the ranges only.
     """
 
     def __init__(

@@ -21,16 +21,15 @@ _PLAN_HELP = "KEY=VALUE[,KEY=VALUE...] in file columns, e.g. z_mm=300,theta1_deg
 def _scene(args):
     from kinematics.config import load_scene
 
-    return load_scene(args.scene, range_check=args.range_check)
+    return load_scene(args.scene)
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    from .cli import add_range_check_argument
-
+    # no --no-range-check here: the certificate's motion bounds hold over the scene's
+    # ranges only (widen them in a scene file to study a motion beyond them)
     p.add_argument("--scene", default=None, help="scene TOML file (default: the paper's scene)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_range_check_argument(p)
 
 
 _POSITIVE_MM = number("mm", 0.0, 1e4, lo_open=True)
@@ -116,7 +115,7 @@ def run_check(args) -> int:
     from kinematics.trajectory_check import check_trajectory
 
     scene = _scene(args)
-    traj = load_trajectory(args.file, scene, range_check=args.range_check)
+    traj = load_trajectory(args.file, scene)
     if args.floor_mm > args.margin_mm:
         raise ConfigError(
             f"--floor-mm {args.floor_mm:g}: must be <= --margin-mm ({args.margin_mm:g} mm)"
@@ -185,8 +184,8 @@ def run_plan(args) -> int:
     from kinematics.trajectory_check import check_trajectory
 
     scene = _scene(args)
-    start = parse_pose(scene, args.start_pose, args.start, "start", args.range_check)
-    goal = parse_pose(scene, args.goal_pose, args.goal, "goal", args.range_check)
+    start = parse_pose(scene, args.start_pose, args.start, "start")
+    goal = parse_pose(scene, args.goal_pose, args.goal, "goal")
     if args.max_nodes < args.nodes:
         raise ConfigError(f"--max-nodes {args.max_nodes}: must be >= --nodes ({args.nodes})")
     bar = _progress("plan", args.quiet or args.json)
@@ -206,7 +205,7 @@ def run_plan(args) -> int:
             f"{res.edges} edges checked, clearance > {args.safety_mm:g} mm"
         )
         path = save_trajectory(res.trajectory, args.out, comment=comment)
-        rep = check_trajectory(scene, load_trajectory(path, scene, range_check=args.range_check))
+        rep = check_trajectory(scene, load_trajectory(path, scene))
         out.update({
             "file": str(path), "straight_line_free": res.straight_free, "nodes": res.nodes,
             "edges_checked": res.edges, "samples": res.samples, "seconds": res.seconds,
@@ -242,8 +241,7 @@ def run_view(args) -> int:
     port = server_port(args)  # before importing viser and compiling anything
     from .cell_view import CellView
 
-    view = CellView(args.scene, host=args.host, port=port, background_layers=not args.once,
-                    range_check=args.range_check)  # fmt: skip
+    view = CellView(args.scene, host=args.host, port=port, background_layers=not args.once)
     try:
         note = moved_note(args, view.server.get_port())
         rep = view.load_trajectory(args.file)
@@ -261,7 +259,6 @@ def run_view(args) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``trajectory`` with its actions check / plan / view."""
-    from .cli import add_range_check_argument
     from .commands import add_server_arguments
 
     p = sub.add_parser("trajectory", help="check, plan or play trajectories of both robots")
@@ -299,7 +296,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     v.add_argument("file", help="trajectory file (.toml or .csv)")
     v.add_argument("--scene", default=None, help="scene TOML file (default: the paper's scene)")
     add_server_arguments(v)
-    add_range_check_argument(v)
     v.add_argument(
         "--once", action="store_true",
         help="load, check, go to the first collision (or t = 0), print, exit",

@@ -118,7 +118,7 @@ class TrajectoryPlayer:
         """Read, validate and check a trajectory file, then show its start. Raises
         ConfigError on a bad file (the GUI's Load button shows it instead)."""
         self.stop()
-        traj = load_trajectory(path, self.view.scene, range_check=self.view.range_check)
+        traj = load_trajectory(path, self.view.scene)  # always in range: the check needs it
         if self._bounds is None:
             self._bounds = motion_bounds(self.view.model)
         rep = check_trajectory(self.view.scene, traj, bounds=self._bounds)
