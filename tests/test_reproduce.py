@@ -12,7 +12,17 @@ import numpy as np
 import pytest
 
 from viewer.cli import main
-from viewer.reproduce import FIGURES, PAPER, VERDICTS, fmt_ratio, paper_pair, ratio_verdict
+from viewer.reproduce import (
+    DELTA_ROWS,
+    FIGURES,
+    PAPER,
+    VERDICTS,
+    Row,
+    fmt_ratio,
+    mark_coarse_delta,
+    paper_pair,
+    ratio_verdict,
+)
 
 NUM = r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?"
 pytestmark = pytest.mark.slow  # one --quick run (about 20 s on 2 cores)
@@ -40,6 +50,27 @@ def test_ratio_verdict_and_format():
     assert fmt_ratio(1.534) == "1.53"
     assert fmt_ratio(-0.0) == "0.00"
     assert fmt_ratio(3.1e-5) == "3.10e-05"
+
+
+def test_mark_coarse_delta():
+    cases = (("1", "differs"), ("9b", "agrees"), ("8a", "differs"), ("4", "no paper number"))
+    rows = [Row(i, "r", "p", "o", [], v, "note.") for i, v in cases]
+    assert mark_coarse_delta(rows, 0.005, 0.03) == rows  # the paper's δ: nothing to say
+    out = {r.id: r for r in mark_coarse_delta(rows, 0.02, 0.03)}
+    assert out["1"].verdict == "differs (coarse δ)"
+    assert out["1"].note.startswith("Coarse δ = 20 mm (--quick; the paper uses 5 mm)")
+    assert out["1"].note.endswith("run without --quick. note.")
+    assert (
+        out["9b"].verdict == "agrees"
+        and "threshold D_link + √2δ is 58.3 mm instead of 37.1 mm" in out["9b"].note
+    )
+    assert out["8a"] == rows[2]  # exact distances: δ plays no part
+    assert out["4"].verdict == "no paper number" and out["4"].note.startswith("Coarse δ")
+
+
+def base_verdict(cell: str) -> str:
+    """The verdict without the --quick run's "(coarse δ)" mark."""
+    return cell.removesuffix(" (coarse δ)")
 
 
 # ------------------------------------------------------------------------------ one run
@@ -110,9 +141,26 @@ def test_volume_rows(run, rid, key):
     row = next(r for r in data["rows"] if r["id"] == rid)
     assert row["ratio"] == pytest.approx([certain / PAPER[key], possible / PAPER[key]],
                                          rel=0.01)  # fmt: skip
-    assert cells[5] == ratio_verdict(row["ratio"])
+    assert base_verdict(cells[5]) == ratio_verdict(row["ratio"])
     # the table rounds the JSON values
     assert f"{row['values']['certain']:.2f}" == m[1]
+
+
+def test_quick_run_says_coarse_delta_in_its_rows(run):
+    """--quick runs at δ = 20 mm: every δ-dependent row says so, and any verdict there
+    other than "agrees" is marked as caused by the coarse δ; the δ-free rows are not."""
+    _, _, report, data = run
+    rows = table(report)
+    for rid in DELTA_ROWS:
+        if rid not in rows:
+            continue
+        assert rows[rid][6].startswith("Coarse δ = 20 mm (--quick; the paper uses 5 mm)"), rid
+        v = rows[rid][5]
+        if not v.startswith(("agrees", "no paper number", "n/a")):
+            assert v.endswith("(coarse δ)"), (rid, v)
+    for rid in ("8a", "8b", "8c", "10"):
+        assert "Coarse δ" not in rows[rid][6] and "coarse δ" not in rows[rid][5]
+    assert "threshold D_link + √2δ is 58.3 mm instead of 37.1 mm" in rows["9b"][6]
 
 
 def test_unit_reading_is_explained(run):
@@ -147,7 +195,9 @@ def test_link_intersection_rows(run):
         assert vals["colliding_nodes"] == int(m[1])
         assert (vals["colliding_nodes"] == 0) == (not vals["pairs"])
     # the paper saw none at ±90° (its link set); the turntable adds collisions, never removes
-    assert rows["7a"][5] == ("agrees" if rows["7a"][3].startswith("0 of") else "differs")
+    assert base_verdict(rows["7a"][5]) == (
+        "agrees" if rows["7a"][3].startswith("0 of") else "differs"
+    )
     n = {rid: int(rows[rid][3].split()[0]) for rid in ("7a", "7at", "7b", "7bt")}
     assert n["7at"] >= n["7a"] and n["7bt"] >= n["7b"]
 
@@ -173,7 +223,7 @@ def test_problem2_rows(run):
         dist, verdict, thr = float(m[1]), m[2], float(m[3])
         assert dist >= 0
         assert verdict == ("intersect" if dist == 0 else "possible" if dist <= thr else "safe")
-        assert rows[rid][5] == ("agrees" if verdict == expect else "differs")
+        assert base_verdict(rows[rid][5]) == ("agrees" if verdict == expect else "differs")
 
 
 def test_timing_rows(run):
