@@ -60,7 +60,8 @@ class Certificate:
         (unproven, refinement hit the floor: a near-contact) / BOUNDARY (one end collides)
         / COLLIDING (both ends collide).
     lower_bound: (n_pieces,) [m] certified lower bound of the clearance over the whole
-        piece (negative: a penetration depth bound when it collides); dead: (n_pieces,)
+        piece (negative when it collides: a bound on the clearance as the interference
+        module defines it, not a penetration depth); dead: (n_pieces,)
         bool, refinement stopped at the first collision (the bound is then meaningless).
     """
 

@@ -3,8 +3,15 @@
 For N configurations q (N, 10) (:data:`kinematics.params.Q_FIELDS`, SI) the kernel gives,
 per configuration: whether any checked pair collides (clearance ≤ 0, eq. 33/35: the
 capsules touch or overlap), the set of colliding pairs (bit mask), the minimum clearance
-(segment distance minus the two radii; negative = penetration depth along the closest
-points) and the pair that attains it.
+and the pair that attains it.
+
+Clearance [m]: for two capsules, the distance between their axes minus both radii; for a
+link against a box (turntable, obstacle), the distance from the link's axis to the box
+minus its radius. Positive values are true gaps. Negative values say *that* bodies
+overlap, not how deeply: it is not a penetration depth. For two capsules it is minus
+their overlap along the line through the axes' closest points (−(r_a + r_b) once the axes
+cross); for a link against a box it stops at −radius as soon as the axis touches or
+enters the box, however deep the link lies in it.
 
 Exactness with pruning: every capsule pair is computed exactly (:mod:`kinematics.segments`;
 on random configurations a bound costs about as much as the exact vectorised distance).
@@ -469,7 +476,7 @@ class BatchResult:
 
     collide: np.ndarray  # (N,) bool
     mask: np.ndarray  # (N, W) uint64, bit p of word p//64 set if pair p collides
-    clearance: np.ndarray  # (N,) float64 [m], min over pairs of distance - radii
+    clearance: np.ndarray  # (N,) float64 [m], min over pairs of axis distance - radii
     min_pair: np.ndarray  # (N,) int32 index of the pair attaining it
 
     def colliding_pairs(self, i: int) -> list[int]:
@@ -528,7 +535,7 @@ class PairReport:
     """Every checked pair of one configuration: for the CLI, the viewer and tests."""
 
     names: list[str]
-    clearance: np.ndarray  # (P,) [m]
+    clearance: np.ndarray  # (P,) [m], axis distance - radii (not a penetration depth)
     closest: np.ndarray  # (P, 2, 3) closest points in frame 0 [m]
     pairs: np.ndarray  # (P, 2) body indices
 

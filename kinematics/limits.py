@@ -75,7 +75,7 @@ class LimitReport:
 
     flags: np.ndarray  # (N,) int64 bit set, see FLAG_NAMES
     legs: np.ndarray  # (N, 3) leg lengths [m]
-    det: np.ndarray  # (N,) det J (eq. 27, columns z, θ, ψ) [m/rad²]
+    det: np.ndarray  # (N,) det J (eq. 27, columns z, θ, ψ) [m²/rad²]
     beta: np.ndarray  # (N, 3, 3) joint angles [rad]
 
     @property

@@ -467,7 +467,8 @@ def tripod_points(q: np.ndarray, r: float, R: float, h: float, x0=0.0, y0=0.0) -
 
 
 def legs_and_jacobian(q: np.ndarray, r: float, R: float):
-    """Leg lengths (N, 3) [m], det J (N,) [m/rad²] (eq. 27, columns ∂/∂(z, θ, ψ)) and
+    """Leg lengths (N, 3) [m], det J (N,) [m²/rad²] (eq. 27, columns ∂/∂(z, θ, ψ): rows
+    ∂l_i/∂(z, θ, ψ) in [1, m/rad, m/rad], so det K [m⁵/rad²] / (l1 l2 l3) [m³]) and
     cos β (N, 3, 3) (eqs 29-32, [i, j] = joint E_{i+1}, angle j+1) for q (N, ≥3)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=np.float64)
     n = q.shape[0]

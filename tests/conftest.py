@@ -1,5 +1,6 @@
 """Browser fixtures for ``@pytest.mark.browser`` tests: headless Debian chromium driven by
-playwright with the flags of /work/shared/notes/viser-headless.md (SwiftShader WebGL)."""
+playwright with the flags of ../shared/notes/viser-headless.md (SwiftShader WebGL; the path is
+relative to the repository root)."""
 
 from __future__ import annotations
 

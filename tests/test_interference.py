@@ -344,3 +344,30 @@ def test_block_kernel_asks_for_wide_vectors():
     if "+avx512f" in llvm.get_host_cpu_features().flatten().split(","):
         assert "zmm" in "".join(wide.inspect_asm().values())
     assert "_prefer_wide_vectors()" in inspect.getsource(_check_block.py_func)
+
+
+def test_box_clearance_stops_at_minus_radius(scene):
+    """A link against a box: axis-to-box distance minus the radius — a true gap outside,
+    exactly −radius however deep the link lies inside (not a penetration depth, as the
+    module docstring and the README say)."""
+    q = scene.pose_named("Fig. 12b: no intersection").as_array()[None, :]
+    seg = link_segments(CellModel.from_scene(scene), q)[0]
+    k = LINK_NAMES.index("serial2")
+    a, b = seg[k]
+    r = scene.serial.link_diameter / 2
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    for depth in (0.0, 0.05, 0.2):  # the box swallows the link with this much to spare
+        sc = dataclasses.replace(
+            scene, obstacles=(Box("b", tuple(lo - depth - 1e-3), tuple(hi + depth + 1e-3)),)
+        )
+        rep = check_detail(CellModel.from_scene(sc), q)[0]
+        assert rep.clearance[rep.names.index("serial2–obstacle:b")] == -r
+    for gap in (0.0005, 0.01, 0.3):  # a box beside the link, `gap` beyond its largest x
+        x0 = hi[0] + gap
+        sc = dataclasses.replace(
+            scene, obstacles=(Box("b", (x0, lo[1] - 1, lo[2] - 1), (x0 + 1, hi[1] + 1, hi[2] + 1)),)
+        )
+        rep = check_detail(CellModel.from_scene(sc), q)[0]
+        assert rep.clearance[rep.names.index("serial2–obstacle:b")] == pytest.approx(
+            gap - r, abs=1e-12
+        )

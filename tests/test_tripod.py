@@ -228,6 +228,22 @@ def test_det_against_complex_step(poses):
     assert np.abs(rows - jac[:2000]).max() <= 1e-13
 
 
+def test_det_unit_is_m2_per_rad2(poses):
+    """Dimensional analysis of det J: scaling every length (z, r, R) by k scales the rows
+    ∂l_i/∂(z, θ, ψ) by (1, k, k), so det J [m²/rad²] by k² — not k (m/rad²) nor k³."""
+    q = poses[:5000].copy()
+    _, det, _ = legs_and_jacobian(q, r, R)
+    for k in (0.5, 2.0, 1000.0):
+        qk = q.copy()
+        qk[:, 0] *= k
+        _, det_k_, _ = legs_and_jacobian(qk, k * r, k * R)
+        scale = np.abs(det).max()
+        assert np.max(np.abs(det_k_ - k**2 * det)) <= 1e-12 * k**2 * scale
+    # the same from the finite-difference Jacobian in mm: 10⁶ times the value in m
+    jac_mm = naive.jacobian_fd(q[:200, 0] / MM, q[:200, 1], q[:200, 2], r / MM, R / MM)
+    assert np.linalg.det(jac_mm) == pytest.approx(det[:200] / MM**2, rel=1e-6, abs=1e-6)
+
+
 def test_det_against_finite_differences(poses):
     """Anywhere in |ψ|, |θ| ≤ 95° (atan2 branch), 8th-order central differences."""
     q = poses[:30_000]

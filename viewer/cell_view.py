@@ -83,7 +83,7 @@ class ViewSummary:
     config: Configuration
     colliding: tuple[str, ...]  # names of the colliding pairs
     colliding_clearance: tuple[float, ...]  # their clearances [m] (≤ 0)
-    min_clearance: float  # [m], negative = penetration
+    min_clearance: float  # [m], negative = overlap (≥ -radius vs a box: not a depth)
     min_pair: str
     closest: np.ndarray  # (2, 3) closest points of min_pair in frame 0 [m]
     limits_ok: bool

@@ -259,7 +259,7 @@ def cmd_check(args) -> int:
         "tripod_limits_ok": bool(lim.ok[0]),
         "tripod_limit_violations": lim.explain(0, scene.tripod),
         "leg_lengths_mm": (lim.legs[0] / MM).tolist(),
-        "det_j": float(lim.det[0]),
+        "det_j": float(lim.det[0]),  # [m²/rad²] (columns z, θ, ψ)
     }
     if args.all_pairs:
         result["pairs"] = [
@@ -280,7 +280,7 @@ def cmd_check(args) -> int:
             f"minimum clearance {result['min_clearance_mm']:.3f} mm between {result['min_pair']}"
         )
         legs = ", ".join(f"{v:.1f}" for v in result["leg_lengths_mm"])
-        out.append(f"legs [{legs}] mm, det J = {result['det_j']:.4g}")
+        out.append(f"legs [{legs}] mm, det J = {result['det_j']:.4g} m²/rad²")
         if result["tripod_limit_violations"]:
             out.append("tripod limits violated:")
             out.extend("  " + v for v in result["tripod_limit_violations"])
