@@ -136,6 +136,8 @@ def check_bind(host: str, port: int | None, default_port: int) -> int:
     want = default_port if port is None else port
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     with socket.socket(family, socket.SOCK_STREAM) as sock:
+        # as asyncio's server does: a port left in TIME_WAIT by a stopped viewer is free
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             sock.bind((host, want))
         except OSError as exc:
