@@ -3,7 +3,9 @@
 Every key carries its unit (``_mm``, ``_deg``); values are converted to SI here and
 nowhere else. Unknown keys, wrong types, NaN and out-of-range values raise
 :class:`~kinematics.params.ConfigError` naming the key (with its table), its unit and the
-allowed range. See ``assets/scenes/paper.toml`` for a complete, commented example.
+allowed range; so do poses outside the scene's own ranges (unless ``range_check=False``).
+Missing keys are an error or a default logged once (:func:`scene_from_dict`). See
+``assets/scenes/paper.toml`` for a complete, commented example.
 """
 
 from __future__ import annotations
