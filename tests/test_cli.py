@@ -325,6 +325,7 @@ def test_subprocess_exit_2_for_every_refusal():
             assert "Traceback" not in proc.stderr and "nan" not in proc.stdout
 
 
+@pytest.mark.slow  # starts the real viewer (--once) in a fresh process
 def test_view_moves_off_a_busy_default_port_and_says_so(tmp_path):
     """Without --port the viewer takes the next free port after 8080 and prints it."""
     busy = socket.socket()
