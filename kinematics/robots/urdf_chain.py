@@ -1,0 +1,670 @@
+"""URDF robots: kinematic trees of revolute / continuous / prismatic / fixed joints, batched
+forward kinematics (Numba) and one capsule per link.
+
+Loading (:func:`load_urdf_chain`) parses the file with ``yourdfpy``, checks the tree (one
+root, every link the child of at most one joint — otherwise a closed loop —, no floating or
+planar joints, mimic joints following a non-mimic joint) and takes the joint ranges from the
+URDF's ``<limit>`` (continuous joints: [-π, π]), each overridable. ``package://NAME/...``
+paths resolve through ``package_dirs`` (NAME -> directory) and the install directory of
+``example-robot-data`` (:mod:`kinematics.robots.example_robots`); relative paths through the
+URDF's folder. Nothing is downloaded.
+
+Joint vector: the moving, non-mimic joints in depth-first order of the tree (URDF order
+among siblings); a mimic joint takes multiplier·q[mimicked] + offset.
+
+Forward kinematics: every URDF link ("body") in depth-first order gets
+W_child = W_parent · O_joint · M_joint(q) with O the joint's ``<origin>`` and M the rotation
+about (revolute) or translation along (prismatic) the unit ``<axis>``; the root link's frame
+is the robot's base frame. The step formulas (:func:`joint_motion`, :func:`compose`,
+:func:`apply`) are generic ``@njit`` scalar code: the same source, compiled with
+:class:`coverings.interval.Interval` arguments, gives the interval enclosures of
+:mod:`coverings.urdf_workspace`.
+
+Capsules per link (in the link's frame), first match wins:
+
+1. declared by the caller (``capsules={link: Capsule}``) — taken as given, gap NaN;
+2. a link whose only collision element is a ``<sphere>`` (p0 = p1 = centre) or a
+   ``<cylinder>`` (the axis from end to end, radius r; gap = r, the caps) — exact;
+3. otherwise the smallest capsule along a principal axis containing every collision
+   element (mesh vertices, box corners, a cylinder's circumscribed 32-gon prism, spheres as
+   balls) — :func:`kinematics.robots.capsule_fit.fit_capsule` — with its gap
+   (:func:`~kinematics.robots.capsule_fit.capsule_gap`). These are cached in
+   ``<cache_dir>/<robot>.capsules.json`` under a SHA-256 of everything they depend on (mesh
+   bytes, element types, sizes, scales, origins, the algorithm version); a stale entry is
+   recomputed and the file rewritten.
+
+Links without collision geometry get no capsule (they are still bodies of the tree).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from ..params import ConfigError
+from . import Joint, check_joint_batch
+from .capsule_fit import Capsule, capsule_gap, fit_capsule
+
+log = logging.getLogger(__name__)
+
+FIXED, REVOLUTE, PRISMATIC = 0, 1, 2
+_TYPES = {"fixed": FIXED, "revolute": REVOLUTE, "continuous": REVOLUTE, "prismatic": PRISMATIC}
+CACHE_SCHEMA = 1
+#: Version of the capsule fit and gap algorithms; part of every cache entry's hash.
+CAPSULE_ALGORITHM = "pca3-minvol-v1;gap-spacing-1mm"
+GAP_SPACING = 1e-3  # [m] sampling of the capsule surface for the gap bound
+_CYL_SIDES = 32  # circumscribed polygon of a cylinder's rims in fitted unions
+
+
+# ----------------------------------------------------------------------------------------
+# generic step formulas (float64 or Interval)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def joint_motion(jtype, value, ax, ay, az):
+    """Motion of a joint as a 12-tuple (R row-major (9), t (3)).
+
+    Revolute: R = cos·I + sin·[u]x + (1 - cos)·u uᵀ, written with each of cos and sin once
+    per entry (tight for intervals); prismatic: t = value·u; fixed: identity. u = (ax, ay,
+    az) unit.
+    """
+    zero = value * 0.0
+    if jtype == REVOLUTE:
+        c = math.cos(value)
+        s = math.sin(value)
+        d = zero
+    elif jtype == PRISMATIC:
+        c = zero + 1.0
+        s = zero
+        d = value
+    else:
+        c = zero + 1.0
+        s = zero
+        d = zero
+    return (
+        ax * ax + c * (1.0 - ax * ax), ax * ay - c * (ax * ay) - s * az,
+        ax * az - c * (ax * az) + s * ay,
+        ay * ax - c * (ay * ax) + s * az, ay * ay + c * (1.0 - ay * ay),
+        ay * az - c * (ay * az) - s * ax,
+        az * ax - c * (az * ax) - s * ay, az * ay - c * (az * ay) + s * ax,
+        az * az + c * (1.0 - az * az),
+        d * ax, d * ay, d * az,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def compose(a, b):
+    """Rigid transforms as 12-tuples (R row-major, t): a · b."""
+    return (
+        a[0] * b[0] + a[1] * b[3] + a[2] * b[6],
+        a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
+        a[0] * b[2] + a[1] * b[5] + a[2] * b[8],
+        a[3] * b[0] + a[4] * b[3] + a[5] * b[6],
+        a[3] * b[1] + a[4] * b[4] + a[5] * b[7],
+        a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
+        a[6] * b[0] + a[7] * b[3] + a[8] * b[6],
+        a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
+        a[6] * b[2] + a[7] * b[5] + a[8] * b[8],
+        a[0] * b[9] + a[1] * b[10] + a[2] * b[11] + a[9],
+        a[3] * b[9] + a[4] * b[10] + a[5] * b[11] + a[10],
+        a[6] * b[9] + a[7] * b[10] + a[8] * b[11] + a[11],
+    )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def apply(a, x, y, z):
+    """Transform a (12-tuple) applied to the point (x, y, z)."""
+    return (
+        a[0] * x + a[1] * y + a[2] * z + a[9],
+        a[3] * x + a[4] * y + a[5] * z + a[10],
+        a[6] * x + a[7] * y + a[8] * z + a[11],
+    )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def origin_tuple(origin, k):
+    """Row k of an (n, 3, 4) array of transforms as a 12-tuple."""
+    o = origin[k]
+    return (
+        o[0, 0], o[0, 1], o[0, 2], o[1, 0], o[1, 1], o[1, 2], o[2, 0], o[2, 1], o[2, 2],
+        o[0, 3], o[1, 3], o[2, 3],
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def _frames_kernel(q, parent, origin, jtype, axis, qidx, mult, offset, out):
+    """Body frames out (N, n_bodies, 3, 4) for joint vectors q (N, dof)."""
+    for n in range(q.shape[0]):
+        for k in range(parent.shape[0]):
+            i = qidx[k]
+            value = 0.0 if i < 0 else mult[k] * q[n, i] + offset[k]
+            m = joint_motion(jtype[k], value, axis[k, 0], axis[k, 1], axis[k, 2])
+            w = compose(origin_tuple(origin, k), m)
+            p = parent[k]
+            if p >= 0:
+                w = compose(origin_tuple(out[n], p), w)
+            f = out[n, k]
+            f[0, 0], f[0, 1], f[0, 2], f[0, 3] = w[0], w[1], w[2], w[9]
+            f[1, 0], f[1, 1], f[1, 2], f[1, 3] = w[3], w[4], w[5], w[10]
+            f[2, 0], f[2, 1], f[2, 2], f[2, 3] = w[6], w[7], w[8], w[11]
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def _segments_kernel(frames, cap_body, cap_ends, out):
+    """Capsule axis ends out (N, n_links, 2, 3) from body frames (N, n_bodies, 3, 4)."""
+    for n in range(frames.shape[0]):
+        for c in range(cap_body.shape[0]):
+            w = origin_tuple(frames[n], cap_body[c])
+            for e in range(2):
+                p = apply(w, cap_ends[c, e, 0], cap_ends[c, e, 1], cap_ends[c, e, 2])
+                out[n, c, e, 0] = p[0]
+                out[n, c, e, 1] = p[1]
+                out[n, c, e, 2] = p[2]
+
+
+# ----------------------------------------------------------------------------------------
+# the model
+
+
+@dataclass(frozen=True)
+class LinkCapsule:
+    """A link's capsule (link frame) with where it came from and its gap [m] (NaN: unknown)."""
+
+    link: str
+    capsule: Capsule
+    source: str  # "declared" | "sphere" | "cylinder" | "fitted"
+    gap: float
+
+
+@dataclass(frozen=True, eq=False)
+class UrdfChain:
+    """A URDF robot (see the module docstring). Arrays are per body in depth-first order.
+
+    Implements :class:`kinematics.robots.RobotKind`.
+    """
+
+    name: str
+    urdf_path: Path
+    joints: tuple[Joint, ...]
+    body_names: tuple[str, ...]
+    body_joint: tuple[str | None, ...]  # URDF joint whose child is the body (None: root)
+    parent: np.ndarray  # (n_bodies,) int64, -1 for the root
+    origin: np.ndarray  # (n_bodies, 3, 4) joint origin in the parent body's frame
+    jtype: np.ndarray  # (n_bodies,) int64: FIXED / REVOLUTE / PRISMATIC
+    axis: np.ndarray  # (n_bodies, 3) unit joint axis in the joint frame
+    qidx: np.ndarray  # (n_bodies,) int64 column of q driving the joint, -1 if fixed
+    mult: np.ndarray  # (n_bodies,) mimic multiplier (1 otherwise)
+    offset: np.ndarray  # (n_bodies,) mimic offset (0 otherwise)
+    capsules: tuple[LinkCapsule, ...]
+    cap_body: np.ndarray = field(repr=False)  # (n_links,) body index of each capsule
+    cap_ends: np.ndarray = field(repr=False)  # (n_links, 2, 3) axis ends in the body frame
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        return tuple(c.link for c in self.capsules)
+
+    @property
+    def radii(self) -> np.ndarray:
+        return np.array([c.capsule.radius for c in self.capsules], dtype=np.float64)
+
+    @property
+    def gaps(self) -> np.ndarray:
+        """Gap of each link's capsule (n_links,) [m] (NaN for declared capsules)."""
+        return np.array([c.gap for c in self.capsules], dtype=np.float64)
+
+    @property
+    def link_joint_paths(self) -> tuple[tuple[str, ...], ...]:
+        return tuple(self.body_joint_path(self.body_names[b]) for b in self.cap_body)
+
+    def body_joint_path(self, body: str) -> tuple[str, ...]:
+        """Moving joints (incl. mimic joints) from the root to ``body``, root first."""
+        k = self.body_names.index(body)
+        path: list[str] = []
+        while k >= 0:
+            if self.jtype[k] != FIXED:
+                path.append(self.body_joint[k])  # type: ignore[arg-type]
+            k = int(self.parent[k])
+        return tuple(reversed(path))
+
+    def frames(self, q) -> np.ndarray:
+        """Frames of every body (N, n_bodies, 3, 4) [m] in the base frame for q (N, dof)."""
+        q = check_joint_batch(self, q)
+        out = np.empty((q.shape[0], len(self.body_names), 3, 4))
+        _frames_kernel(
+            q, self.parent, self.origin, self.jtype, self.axis, self.qidx, self.mult,
+            self.offset, out,
+        )  # fmt: skip
+        return out
+
+    def link_segments(self, q) -> np.ndarray:
+        """Capsule axis segments (N, n_links, 2, 3) [m] in the base frame for q (N, dof)."""
+        f = self.frames(q)
+        out = np.empty((f.shape[0], len(self.capsules), 2, 3))
+        _segments_kernel(f, self.cap_body, self.cap_ends, out)
+        return out
+
+    def limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint ranges (lower (dof,), upper (dof,)) [SI]."""
+        return (
+            np.array([j.lower for j in self.joints], dtype=np.float64),
+            np.array([j.upper for j in self.joints], dtype=np.float64),
+        )
+
+
+# ----------------------------------------------------------------------------------------
+# loading
+
+
+def _err(path: Path, element: str, reason: str) -> ConfigError:
+    return ConfigError(f"URDF {path}: {element}: {reason}")
+
+
+def _extra_package_dirs() -> dict[str, Path]:
+    from .example_robots import package_dirs
+
+    try:
+        return package_dirs()
+    except ConfigError:
+        return {}
+
+
+def resolve_filename(
+    filename: str, urdf_path: Path, package_dirs: Mapping[str, str | Path] | None = None
+) -> Path:
+    """A URDF file reference -> local path (``package://``, ``file://``, relative, absolute)."""
+    if filename.startswith("package://"):
+        pkg, _, rest = filename[len("package://") :].partition("/")
+        dirs = {**_extra_package_dirs(), **{k: Path(v) for k, v in (package_dirs or {}).items()}}
+        if pkg not in dirs:
+            raise _err(
+                urdf_path,
+                f"mesh {filename!r}",
+                f"package {pkg!r} unknown (known: {sorted(dirs)}; pass package_dirs="
+                '{name: directory}, or pip install -e ".[robots]" for example-robot-data)',
+            )
+        return dirs[pkg] / rest
+    if filename.startswith("file://"):
+        filename = filename[len("file://") :]
+    p = Path(filename)
+    return p if p.is_absolute() else urdf_path.parent / p
+
+
+def _origin34(m) -> np.ndarray:
+    a = np.eye(4) if m is None else np.asarray(m, dtype=np.float64)
+    return np.ascontiguousarray(a[:3, :4])
+
+
+def _parse(path: Path):
+    import yourdfpy
+
+    if not path.is_file():
+        raise ConfigError(f"URDF {path}: file not found")
+    try:
+        urdf = yourdfpy.URDF.load(
+            str(path), build_scene_graph=False, load_meshes=False,
+            build_collision_scene_graph=False, load_collision_meshes=False,
+        )  # fmt: skip
+    except Exception as e:  # lxml / yourdfpy raise many types
+        raise ConfigError(f"URDF {path}: cannot be parsed: {type(e).__name__}: {e}") from e
+    if urdf.robot is None or not urdf.robot.links:
+        raise ConfigError(f"URDF {path}: no <robot> with <link> elements")
+    return urdf.robot
+
+
+def _tree(path: Path, robot):
+    """Depth-first body order, parent joint per body; checks types, loops and roots."""
+    links = [lk.name for lk in robot.links]
+    if len(set(links)) != len(links):
+        dup = sorted({n for n in links if links.count(n) > 1})
+        raise _err(path, f"link {dup[0]!r}", "defined more than once")
+    joint_names = [j.name for j in robot.joints]
+    if len(set(joint_names)) != len(joint_names):
+        dup = sorted({n for n in joint_names if joint_names.count(n) > 1})
+        raise _err(path, f"joint {dup[0]!r}", "defined more than once")
+    parent_joint: dict[str, object] = {}
+    children: dict[str, list] = {n: [] for n in links}
+    for j in robot.joints:
+        if j.type not in _TYPES:
+            raise _err(
+                path, f"joint {j.name!r}",
+                f"type {j.type!r} is not supported (supported: {sorted(_TYPES)})",
+            )  # fmt: skip
+        for role, ln in (("parent", j.parent), ("child", j.child)):
+            if ln not in children:
+                raise _err(path, f"joint {j.name!r}", f"{role} link {ln!r} is not defined")
+        if j.child in parent_joint:
+            other = parent_joint[j.child].name  # type: ignore[attr-defined]
+            raise _err(
+                path, f"joint {j.name!r}",
+                f"link {j.child!r} is already the child of joint {other!r}: closed kinematic"
+                " loop (only trees are supported)",
+            )  # fmt: skip
+        parent_joint[j.child] = j
+        children[j.parent].append(j)
+    roots = [n for n in links if n not in parent_joint]
+    if len(roots) != 1:
+        why = "closed kinematic loop" if not roots else f"several root links {roots}"
+        raise _err(path, "<robot>", f"{why}: expected one tree with one root link")
+    order: list[tuple[str, object]] = []
+    stack: list[tuple[str, object]] = [(roots[0], None)]
+    while stack:
+        name, j = stack.pop()
+        order.append((name, j))
+        stack.extend((c.child, c) for c in reversed(children[name]))
+    if len(order) != len(links):  # unreachable links form a cycle among themselves
+        seen = {n for n, _ in order}
+        lost = [n for n in links if n not in seen]
+        raise _err(path, f"link {lost[0]!r}", "closed kinematic loop (not reachable from root)")
+    return order
+
+
+def _limit(path, j, overrides) -> tuple[float, float]:
+    if j.name in overrides:
+        lo, hi = overrides[j.name]
+        return float(lo), float(hi)
+    if j.type == "continuous":
+        return -math.pi, math.pi
+    lim = j.limit
+    if lim is None or lim.lower is None or lim.upper is None:
+        raise _err(path, f"joint {j.name!r}", "<limit lower upper> missing; pass limits=")
+    return float(lim.lower), float(lim.upper)
+
+
+def load_urdf_chain(
+    urdf_path: str | Path,
+    *,
+    name: str | None = None,
+    limits: Mapping[str, tuple[float, float]] | None = None,
+    capsules: Mapping[str, Capsule] | None = None,
+    cache_dir: str | Path | None = None,
+    package_dirs: Mapping[str, str | Path] | None = None,
+) -> UrdfChain:
+    """Load a URDF robot (see the module docstring).
+
+    Args:
+        urdf_path: the .urdf file.
+        name: robot name (default: the URDF's ``<robot name>``).
+        limits: joint name -> (lower, upper) [rad or m], overriding the URDF's.
+        capsules: link name -> :class:`Capsule` in the link frame, instead of its geometry.
+        cache_dir: folder of the capsule cache (the scene's folder); None: no cache.
+        package_dirs: ROS package name -> directory, for ``package://`` paths.
+
+    Raises:
+        ConfigError: naming the file, the element and the reason.
+    """
+    path = Path(urdf_path)
+    robot = _parse(path)
+    order = _tree(path, robot)
+    limits = dict(limits or {})
+    capsules = dict(capsules or {})
+    jmap = {j.name: j for j in robot.joints}
+    for jn in limits:
+        if jn not in jmap or jmap[jn].type == "fixed":
+            movable = [j.name for j in robot.joints if j.type != "fixed"]
+            raise _err(path, f"limits[{jn!r}]", f"no such moving joint (joints: {movable})")
+    body_names = tuple(n for n, _ in order)
+    for ln in capsules:
+        if ln not in body_names:
+            raise _err(path, f"capsules[{ln!r}]", f"no such link (links: {list(body_names)})")
+
+    joints: list[Joint] = []
+    col: dict[str, int] = {}
+    for _, j in order:
+        if j is not None and j.type != "fixed" and j.mimic is None:  # type: ignore[attr-defined]
+            lo, hi = _limit(path, j, limits)
+            unit = "m" if j.type == "prismatic" else "rad"  # type: ignore[attr-defined]
+            try:
+                joints.append(Joint(j.name, unit, lo, hi))  # type: ignore[attr-defined]
+            except ConfigError as e:
+                raise _err(path, f"joint {j.name!r}", str(e)) from e  # type: ignore[attr-defined]
+            col[j.name] = len(joints) - 1  # type: ignore[attr-defined]
+
+    nb = len(order)
+    index = {n: k for k, n in enumerate(body_names)}
+    parent = np.full(nb, -1, dtype=np.int64)
+    origin = np.zeros((nb, 3, 4))
+    jtype = np.zeros(nb, dtype=np.int64)
+    axis = np.zeros((nb, 3))
+    qidx = np.full(nb, -1, dtype=np.int64)
+    mult = np.ones(nb)
+    offset = np.zeros(nb)
+    body_joint: list[str | None] = []
+    for k, (_, j) in enumerate(order):
+        origin[k] = _origin34(None)
+        axis[k] = (0.0, 0.0, 1.0)
+        body_joint.append(None if j is None else j.name)  # type: ignore[attr-defined]
+        if j is None:
+            continue
+        parent[k] = index[j.parent]  # type: ignore[attr-defined]
+        origin[k] = _origin34(j.origin)  # type: ignore[attr-defined]
+        jtype[k] = _TYPES[j.type]  # type: ignore[attr-defined]
+        if jtype[k] == FIXED:
+            continue
+        ax = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=np.float64)  # type: ignore[attr-defined]
+        norm = float(np.linalg.norm(ax))
+        if not (math.isfinite(norm) and norm > 1e-12):
+            raise _err(path, f"joint {j.name!r}", f"<axis xyz> {ax.tolist()} is not a direction")  # type: ignore[attr-defined]
+        axis[k] = ax / norm
+        mim = j.mimic  # type: ignore[attr-defined]
+        if mim is None:
+            qidx[k] = col[j.name]  # type: ignore[attr-defined]
+            continue
+        if mim.joint not in col:
+            raise _err(
+                path, f"joint {j.name!r}",  # type: ignore[attr-defined]
+                f"<mimic joint={mim.joint!r}> must name a moving joint that is not itself a mimic",
+            )  # fmt: skip
+        qidx[k] = col[mim.joint]
+        mult[k] = 1.0 if mim.multiplier is None else float(mim.multiplier)
+        offset[k] = 0.0 if mim.offset is None else float(mim.offset)
+
+    link_caps = _link_capsules(path, robot, body_names, capsules, cache_dir, package_dirs, name)
+    cap_body = np.array([index[c.link] for c in link_caps], dtype=np.int64)
+    cap_ends = np.array(
+        [[c.capsule.p0, c.capsule.p1] for c in link_caps], dtype=np.float64
+    ).reshape(len(link_caps), 2, 3)
+    return UrdfChain(
+        name=name or robot.name,
+        urdf_path=path,
+        joints=tuple(joints),
+        body_names=body_names,
+        body_joint=tuple(body_joint),
+        parent=parent,
+        origin=np.ascontiguousarray(origin),
+        jtype=jtype,
+        axis=np.ascontiguousarray(axis),
+        qidx=qidx,
+        mult=mult,
+        offset=offset,
+        capsules=tuple(link_caps),
+        cap_body=cap_body,
+        cap_ends=np.ascontiguousarray(cap_ends),
+    )
+
+
+# ----------------------------------------------------------------------------------------
+# capsules
+
+
+def _box_corners(size) -> np.ndarray:
+    h = 0.5 * np.asarray(size, dtype=np.float64)
+    return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+
+
+def _apply34(t: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    return pts @ t[:3, :3].T + t[:3, 3]
+
+
+class _Elements:
+    """A link's collision elements as balls (for the fit) and triangles (for the gap)."""
+
+    def __init__(self) -> None:
+        self.points: list[np.ndarray] = []
+        self.radii: list[np.ndarray] = []
+        self.triangles: list[np.ndarray] = []
+        self.hash = hashlib.sha256(CAPSULE_ALGORITHM.encode())
+
+    def add(self, pts, radii, tris, key: bytes) -> None:
+        self.points.append(pts)
+        self.radii.append(radii)
+        self.triangles.append(tris)
+        self.hash.update(key)
+
+
+def _mesh_triangles(path: Path, element: str, file: Path):
+    import trimesh
+
+    if not file.is_file():
+        raise _err(path, element, f"mesh file {file} not found")
+    try:
+        data = file.read_bytes()
+        mesh = trimesh.load(str(file), force="mesh")
+        tris = np.asarray(mesh.triangles, dtype=np.float64)
+    except Exception as e:
+        raise _err(path, element, f"mesh {file} cannot be read: {type(e).__name__}: {e}") from e
+    if tris.size == 0 or not np.isfinite(tris).all():
+        raise _err(path, element, f"mesh {file} has no (finite) triangles")
+    return data, np.asarray(mesh.vertices, dtype=np.float64), tris
+
+
+def _elements(path: Path, link, package_dirs) -> _Elements | None:
+    """Collision geometry of a link in its frame; None if it has none."""
+    import trimesh
+
+    if not link.collisions:
+        return None
+    el = _Elements()
+    for i, c in enumerate(link.collisions):
+        t = np.asarray(c.origin if c.origin is not None else np.eye(4), dtype=np.float64)
+        g = c.geometry
+        what = f"link {link.name!r} <collision> #{i}"
+        key = np.round(t, 15).tobytes()
+        if g.mesh is not None:
+            file = resolve_filename(g.mesh.filename, path, package_dirs)
+            data, verts, tris = _mesh_triangles(path, f"{what} <mesh>", file)
+            scale = np.ones(3) if g.mesh.scale is None else np.broadcast_to(g.mesh.scale, (3,))
+            scale = np.asarray(scale, dtype=np.float64)
+            verts = _apply34(t, verts * scale)
+            tris = _apply34(t, (tris * scale).reshape(-1, 3)).reshape(-1, 3, 3)
+            key += b"mesh" + hashlib.sha256(data).digest() + scale.tobytes()
+            el.add(verts, np.zeros(len(verts)), tris, key)
+        elif g.box is not None:
+            size = np.asarray(g.box.size, dtype=np.float64)
+            m = trimesh.creation.box(extents=size)
+            el.add(_apply34(t, _box_corners(size)), np.zeros(8),
+                   _apply34(t, m.triangles.reshape(-1, 3)).reshape(-1, 3, 3),
+                   key + b"box" + size.tobytes())  # fmt: skip
+        elif g.cylinder is not None:
+            r, h = float(g.cylinder.radius), float(g.cylinder.length)
+            ph = 2 * math.pi * np.arange(_CYL_SIDES) / _CYL_SIDES
+            rc = r / math.cos(math.pi / _CYL_SIDES)
+            ring = np.stack([rc * np.cos(ph), rc * np.sin(ph), np.zeros_like(ph)], axis=1)
+            pts = np.concatenate([ring + (0, 0, -h / 2), ring + (0, 0, h / 2)])
+            m = trimesh.creation.cylinder(radius=r, height=h, sections=64)
+            el.add(_apply34(t, pts), np.zeros(len(pts)),
+                   _apply34(t, m.triangles.reshape(-1, 3)).reshape(-1, 3, 3),
+                   key + b"cylinder" + np.array([r, h]).tobytes())  # fmt: skip
+        elif g.sphere is not None:
+            r = float(g.sphere.radius)
+            m = trimesh.creation.icosphere(subdivisions=3, radius=r)
+            el.add(_apply34(t, np.zeros((1, 3))), np.array([r]),
+                   _apply34(t, m.triangles.reshape(-1, 3)).reshape(-1, 3, 3),
+                   key + b"sphere" + np.array([r]).tobytes())  # fmt: skip
+        else:
+            raise _err(path, what, "no <mesh>, <box>, <cylinder> or <sphere> geometry")
+    return el
+
+
+def _primitive_capsule(link) -> LinkCapsule | None:
+    """The exact capsule of a link with a single <sphere> or <cylinder>."""
+    if len(link.collisions) != 1:
+        return None
+    c = link.collisions[0]
+    t = np.asarray(c.origin if c.origin is not None else np.eye(4), dtype=np.float64)
+    g = c.geometry
+    if g.sphere is not None:
+        r = float(g.sphere.radius)
+        return LinkCapsule(link.name, Capsule((0, 0, 0), (0, 0, 0), r).transformed(t), "sphere", 0.0)
+    if g.cylinder is not None:
+        r, h = float(g.cylinder.radius), float(g.cylinder.length)
+        cap = Capsule((0, 0, -h / 2), (0, 0, h / 2), r).transformed(t)
+        return LinkCapsule(link.name, cap, "cylinder", r)
+    return None
+
+
+def _read_cache(file: Path) -> dict:
+    try:
+        data = json.loads(file.read_text())
+        if data.get("schema") == CACHE_SCHEMA and isinstance(data.get("links"), dict):
+            return data["links"]
+        log.info("capsule cache %s: other schema, recomputing", file)
+    except FileNotFoundError:
+        pass
+    except (OSError, ValueError) as e:
+        log.warning("capsule cache %s unreadable (%s), recomputing", file, e)
+    return {}
+
+
+def _write_cache(file: Path, links: dict) -> None:
+    file.parent.mkdir(parents=True, exist_ok=True)
+    text = json.dumps({"schema": CACHE_SCHEMA, "links": links}, indent=1, sort_keys=True)
+    fd, tmp = tempfile.mkstemp(dir=file.parent, prefix=file.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text + "\n")
+    os.replace(tmp, file)
+
+
+def cache_file(cache_dir: str | Path, robot_name: str) -> Path:
+    """Where the capsules of ``robot_name`` are cached in ``cache_dir``."""
+    return Path(cache_dir) / f"{robot_name}.capsules.json"
+
+
+def _link_capsules(path, robot, body_names, declared, cache_dir, package_dirs, name):
+    links = {lk.name: lk for lk in robot.links}
+    file = cache_file(cache_dir, name or robot.name) if cache_dir is not None else None
+    cached = _read_cache(file) if file is not None else {}
+    fresh: dict = {}
+    out: list[LinkCapsule] = []
+    for ln in body_names:
+        link = links[ln]
+        if ln in declared:
+            cap = declared[ln]
+            if not (cap.radius > 0 and np.isfinite([*cap.p0, *cap.p1, cap.radius]).all()):
+                raise _err(path, f"capsules[{ln!r}]", f"radius must be > 0 and finite: {cap}")
+            out.append(LinkCapsule(ln, cap, "declared", math.nan))
+            continue
+        prim = _primitive_capsule(link)
+        if prim is not None:
+            out.append(prim)
+            continue
+        el = _elements(path, link, package_dirs)
+        if el is None:
+            continue
+        digest = el.hash.hexdigest()
+        entry = cached.get(ln)
+        if entry is not None and entry.get("hash") == digest:
+            cap = Capsule(tuple(entry["p0"]), tuple(entry["p1"]), float(entry["radius"]))
+            gap = float(entry["gap_m"])
+        else:
+            pts, rad = np.concatenate(el.points), np.concatenate(el.radii)
+            cap = fit_capsule(pts, rad)
+            gap = capsule_gap(cap, np.concatenate(el.triangles), GAP_SPACING)
+            log.info("capsule of %s/%s fitted: r = %.4f m, gap <= %.4f m", name, ln, cap.radius, gap)
+        fresh[ln] = {
+            "hash": digest, "p0": list(cap.p0), "p1": list(cap.p1),
+            "radius": cap.radius, "gap_m": gap,
+        }  # fmt: skip
+        out.append(LinkCapsule(ln, cap, "fitted", gap))
+    if file is not None and fresh != cached:
+        _write_cache(file, fresh)
+    return out
