@@ -8,9 +8,9 @@ b ≥ t_i - √((R - r_i)² - ρ_i²), a ≤ t_i + √((R - r_i)² - ρ_i²) (t_
 coordinates of v_i). For each R the shortest segment is therefore explicit, and
 :func:`fit_capsule` minimises the capsule's volume πR²L + 4/3πR³ over R (a grid, then a
 golden-section refinement). The line runs along each of the points' three principal axes
-(PCA) in turn, through the centre of the points' bounding box across that axis; the
-smallest volume wins. A capsule is convex, so containing the vertices of a mesh it contains
-the mesh's convex hull and the mesh.
+(PCA) in turn, through the points' centroid or through the centre of their bounding box
+across that axis; the smallest of these six capsules wins. A capsule is convex, so containing
+the vertices of a mesh it contains the mesh's convex hull and the mesh.
 
 **Gap.** ``gap`` = max over the capsule's *surface* of the distance to the geometry's
 triangles [m]. If capsules A and B are disjoint, their closest points lie on their surfaces,
@@ -125,10 +125,10 @@ def fit_capsule(points, radii=None) -> Capsule:
         e = np.linalg.svd(u[None, :])[2][1:]  # two unit vectors across u
         cross = (p - mean) @ e.T
         mid = 0.5 * (cross.min(axis=0) + cross.max(axis=0))
-        centre = mean + mid @ e
-        cap = _fit_along(p, r, centre, u)
-        if best is None or cap[1] < best[1]:
-            best = cap
+        for centre in (mean, mean + mid @ e):
+            cap = _fit_along(p, r, centre, u)
+            if best is None or cap[1] < best[1]:
+                best = cap
     assert best is not None
     return best[0]
 
@@ -241,8 +241,46 @@ def distances_to_triangles(points, triangles) -> np.ndarray:
     return out
 
 
+@njit(cache=True, error_model="numpy", parallel=True)
+def _max_min_kernel(points, tris, first, thr2, out):
+    """out[i] = squared distance from point i to the triangles, or some value ≤ thr2 if it is
+    ≤ thr2 (early exit: such points cannot raise a maximum that is ≥ thr2 anyway). The
+    triangles listed in first[i] are tried first."""
+    for i in prange(points.shape[0]):
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        best = np.inf
+        for j in range(first.shape[1]):
+            best = min(best, point_triangle_sq(px, py, pz, tris[first[i, j]]))
+        if best > thr2:
+            for k in range(tris.shape[0]):
+                best = min(best, point_triangle_sq(px, py, pz, tris[k]))
+                if best <= thr2:
+                    break
+        out[i] = best
+
+
+def max_distance_to_triangles(points, triangles) -> float:
+    """max over the points (K, 3) of the distance to the nearest triangle (T, 3, 3) [m].
+
+    Same value as ``distances_to_triangles(points, triangles).max()``, found faster: the
+    maximum over every 64th point is a threshold; a point whose distance to one of its 8
+    triangles of nearest centroid is already below it is settled.
+    """
+    from scipy.spatial import cKDTree
+
+    p = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    t = np.ascontiguousarray(np.asarray(triangles, dtype=np.float64).reshape(-1, 3, 3))
+    thr = float(distances_to_triangles(p[::64], t).max())
+    k = min(8, t.shape[0])
+    _, first = cKDTree(t.mean(axis=1)).query(p, k=k)
+    first = np.ascontiguousarray(np.asarray(first, dtype=np.int64).reshape(len(p), k))
+    out = np.empty(len(p))
+    _max_min_kernel(p, t, first, thr * thr, out)
+    return max(thr, math.sqrt(float(out.max())))
+
+
 def capsule_gap(capsule: Capsule, triangles, spacing: float = 1e-3) -> float:
     """Upper bound [m] of the max over the capsule's surface of the distance to the
     triangles (T, 3, 3): sampled maximum + ``spacing`` (see the module docstring)."""
     pts = capsule_surface_points(capsule, spacing)
-    return float(distances_to_triangles(pts, triangles).max()) + spacing
+    return max_distance_to_triangles(pts, triangles) + spacing

@@ -47,6 +47,7 @@ import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -61,7 +62,7 @@ FIXED, REVOLUTE, PRISMATIC = 0, 1, 2
 _TYPES = {"fixed": FIXED, "revolute": REVOLUTE, "continuous": REVOLUTE, "prismatic": PRISMATIC}
 CACHE_SCHEMA = 1
 #: Version of the capsule fit and gap algorithms; part of every cache entry's hash.
-CAPSULE_ALGORITHM = "pca3-minvol-v1;gap-spacing-1mm"
+CAPSULE_ALGORITHM = "pca3x2-minvol-v1;gap-spacing-1mm"
 GAP_SPACING = 1e-3  # [m] sampling of the capsule surface for the gap bound
 _CYL_SIDES = 32  # circumscribed polygon of a cylinder's rims in fitted unions
 
@@ -306,9 +307,14 @@ def _origin34(m) -> np.ndarray:
 
 def _parse(path: Path):
     import yourdfpy
+    from lxml import etree
 
     if not path.is_file():
         raise ConfigError(f"URDF {path}: file not found")
+    try:  # strict well-formedness first: yourdfpy recovers from broken XML silently
+        etree.parse(str(path))
+    except (OSError, etree.XMLSyntaxError) as e:
+        raise ConfigError(f"URDF {path}: cannot be parsed: {e}") from e
     try:
         urdf = yourdfpy.URDF.load(
             str(path), build_scene_graph=False, load_meshes=False,
@@ -528,7 +534,7 @@ def _mesh_triangles(path: Path, element: str, file: Path):
         raise _err(path, element, f"mesh file {file} not found")
     try:
         data = file.read_bytes()
-        mesh = trimesh.load(str(file), force="mesh")
+        mesh: Any = trimesh.load(str(file), force="mesh")
         tris = np.asarray(mesh.triangles, dtype=np.float64)
     except Exception as e:
         raise _err(path, element, f"mesh {file} cannot be read: {type(e).__name__}: {e}") from e
@@ -594,7 +600,9 @@ def _primitive_capsule(link) -> LinkCapsule | None:
     g = c.geometry
     if g.sphere is not None:
         r = float(g.sphere.radius)
-        return LinkCapsule(link.name, Capsule((0, 0, 0), (0, 0, 0), r).transformed(t), "sphere", 0.0)
+        return LinkCapsule(
+            link.name, Capsule((0, 0, 0), (0, 0, 0), r).transformed(t), "sphere", 0.0
+        )
     if g.cylinder is not None:
         r, h = float(g.cylinder.radius), float(g.cylinder.length)
         cap = Capsule((0, 0, -h / 2), (0, 0, h / 2), r).transformed(t)
@@ -659,7 +667,9 @@ def _link_capsules(path, robot, body_names, declared, cache_dir, package_dirs, n
             pts, rad = np.concatenate(el.points), np.concatenate(el.radii)
             cap = fit_capsule(pts, rad)
             gap = capsule_gap(cap, np.concatenate(el.triangles), GAP_SPACING)
-            log.info("capsule of %s/%s fitted: r = %.4f m, gap <= %.4f m", name, ln, cap.radius, gap)
+            log.info(
+                "capsule of %s/%s fitted: r = %.4f m, gap <= %.4f m", name, ln, cap.radius, gap
+            )
         fresh[ln] = {
             "hash": digest, "p0": list(cap.p0), "p1": list(cap.p1),
             "radius": cap.radius, "gap_m": gap,
