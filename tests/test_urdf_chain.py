@@ -27,34 +27,7 @@ from kinematics.robots.capsule_fit import (
     max_distance_to_triangles,
 )
 from tests import naive_urdf as nv
-
-
-def _have_robots() -> bool:
-    try:
-        er.share_dir()
-    except ConfigError:
-        return False
-    return True
-
-
-needs_robots = pytest.mark.skipif(
-    not _have_robots(), reason='example-robot-data missing: pip install -e ".[robots]"'
-)
-
-
-@pytest.fixture(scope="session")
-def robot_cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("capsules")
-
-
-@pytest.fixture(scope="session")
-def ur5(robot_cache):
-    return er.load_robot("ur5", cache_dir=robot_cache)
-
-
-@pytest.fixture(scope="session")
-def panda(robot_cache):
-    return er.load_robot("panda", cache_dir=robot_cache)
+from tests.urdf_fixtures import needs_robots, panda, robot_cache, ur5  # noqa: F401
 
 
 def _random_q(chain, n, seed):
@@ -378,7 +351,7 @@ def _pin_frames(chain, q):
 
 @needs_robots
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
-def test_fk_against_pinocchio(robot, request):
+def test_fk_against_pinocchio(robot, request):  # noqa: F811
     chain = request.getfixturevalue(robot)
     q = _random_q(chain, 10_000, 42)
     ours = chain.frames(q)
@@ -390,7 +363,7 @@ def test_fk_against_pinocchio(robot, request):
 
 
 @needs_robots
-def test_shipped_robots(ur5, panda):
+def test_shipped_robots(ur5, panda):  # noqa: F811
     assert [j.name for j in ur5.joints] == [
         "shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
         "wrist_2_joint", "wrist_3_joint",
@@ -404,7 +377,7 @@ def test_shipped_robots(ur5, panda):
 
 
 @needs_robots
-def test_mesh_capsules_contain_the_meshes(ur5, panda):
+def test_mesh_capsules_contain_the_meshes(ur5, panda):  # noqa: F811
     for chain in (ur5, panda):
         robot = uc._parse(chain.urdf_path)
         links = {lk.name: lk for lk in robot.links}
