@@ -16,6 +16,10 @@ distance - half lengths - radii > 1 mm; for boxes, centre-to-box distance - half
 radius > 1 mm) proves it cannot collide; that is sound, and the skipped pairs are counted.
 Coal runs in worker processes (spawned, one per core). Nothing here asserts on time.
 
+  * the data-driven capsule kernel (``kinematics.capsule_kernel.check_capsules``: any
+    cell, as capsule lists) on the same cell and configurations as ``check_batch``, alone
+    and with the link segments computed first, as ratios to ``check_batch``.
+
     python bench/interference.py [--n 2000000] [--coal-n 1000000] [--seed 0] [--quick]
 """
 
@@ -363,6 +367,35 @@ def segment_distance_mp(p0, p1, q0, q1, dps: int = 60) -> float:
 # ----------------------------------------------------------------------------------------
 
 
+def time_capsule_kernel(model, q: np.ndarray, repeat: int) -> dict:
+    """Positions/s of the data-driven capsule kernel (with and without computing the
+    segments) and of check_batch on the same configurations; their agreement."""
+    from kinematics.capsule_kernel import check_capsules, paper_cell_inputs
+    from kinematics.interference import check_batch
+
+    out: dict = {"n": len(q)}
+    inputs = paper_cell_inputs(model, q[:1000])
+    check_capsules(*inputs[:6])  # compiled / loaded
+    inputs = paper_cell_inputs(model, q)
+    for threads in (1, None):
+        best = {"kernel": 0.0, "fk+kernel": 0.0, "fused": 0.0}
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            res = check_capsules(*inputs[:6], threads=threads)
+            best["kernel"] = max(best["kernel"], len(q) / (time.perf_counter() - t0))
+            t0 = time.perf_counter()
+            check_capsules(*paper_cell_inputs(model, q)[:6], threads=threads)
+            best["fk+kernel"] = max(best["fk+kernel"], len(q) / (time.perf_counter() - t0))
+            t0 = time.perf_counter()
+            fused = check_batch(model, q, threads=threads)
+            best["fused"] = max(best["fused"], len(q) / (time.perf_counter() - t0))
+        for k, v in best.items():
+            out[k, threads] = v
+    out["disagree"] = int(np.sum(res.collide != fused.collide))
+    out["max_diff"] = float(np.abs(res.clearance - fused.clearance).max())
+    return out
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=2_000_000, help="configurations for check_batch")
@@ -372,11 +405,14 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                     help="processes for the coal agreement run")  # fmt: skip
+    ap.add_argument("--dd-n", type=int, default=200_000,
+                    help="configurations for the data-driven capsule kernel")  # fmt: skip
     ap.add_argument("--repeat", type=int, default=3, help="timing repeats (best is kept)")
     ap.add_argument("--quick", action="store_true", help="small sizes (CI smoke run)")
     args = ap.parse_args(argv)
     if args.quick:
         args.n, args.coal_n, args.coal_all_n, args.repeat = 20_000, 4_000, 1_000, 1
+        args.dd_n = 20_000
 
     import coal
     import numba
@@ -409,6 +445,7 @@ def main(argv=None) -> None:
 
     ours1 = time_check_batch(model, q, 1, args.repeat)
     oursn = time_check_batch(model, q, None, args.repeat)
+    dd = time_capsule_kernel(model, q[: args.dd_n], args.repeat)
     coal_all = time_coal(model, q[: args.coal_all_n], prefilter=False)
     coal_pre = time_coal(model, q[: args.coal_all_n], prefilter=True)
     stats, wall = agreement_run(args.seed, args.coal_n, args.workers)
@@ -434,6 +471,19 @@ def main(argv=None) -> None:
           "same number of cores divided by the row")  # fmt: skip
     print("  coal times include updating capsule lengths and transforms from Python "
           "(per-pair calls cross the Python/C++ boundary)")  # fmt: skip
+    print()
+    print(f"data-driven capsule kernel (kinematics.capsule_kernel) on the same cell, "
+          f"N = {dd['n']:,}, side by side with check_batch on the same configurations")  # fmt: skip
+    for label, key in (("threads=1", 1), (f"{threads} threads", None)):
+        fused = dd["fused", key]
+        for name, rate in (
+            ("check_capsules on given segments", dd["kernel", key]),
+            ("link_segments + check_capsules", dd["fk+kernel", key]),
+        ):
+            print(f"  {name + ', ' + label:<{w - 2}} {rate:12.4g} {rate / PAPER_RATE:8.2f}x "
+                  f"{fused / rate:9.2f}x")  # fmt: skip
+    print(f"  verdict disagreements with check_batch: {dd['disagree']}; largest clearance "
+          f"difference {dd['max_diff'] * 1e3:.2g} mm")  # fmt: skip
     print()
     skipped = stats["pairs_total"] - stats["pairs_coal"]
     print(f"agreement on {stats['n']:,} configurations ({model.n_pairs} pairs each)")
