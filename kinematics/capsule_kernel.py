@@ -5,28 +5,32 @@ Input per configuration: the capsule axis segments of every link (what
 poses of the boxes (oriented boxes: lo/hi in the box's own frame; fixed boxes need no
 pose). The pair lists come from :func:`kinematics.pairs.derive_pairs`. Per configuration
 the kernel returns whether any pair collides (clearance ≤ 0), the minimum clearance
-(segment distance minus radii) and the pair attaining it — pairs are numbered capsule pairs
-first, then box pairs. Distances are the exact ones of :mod:`kinematics.segments`
-(:func:`~kinematics.segments.segment_segment`, :func:`~kinematics.segments.segment_box`,
-the same functions the fused kernel of :mod:`kinematics.interference` inlines); a box pair is
-computed in the box's frame (the segment moved by the inverse pose).
+(segment distance minus radii) and the pair attaining it (any of them at a tie) — pairs
+are numbered capsule pairs first, then box pairs. Distances are the exact ones of
+:mod:`kinematics.segments` (:func:`~kinematics.segments.closest_parameters`,
+:func:`~kinematics.segments.segment_box`, the functions the fused kernel of
+:mod:`kinematics.interference` inlines); a box pair is computed in the box's frame (the
+segment moved by the inverse pose).
 
-Not (yet) chunk-vectorised like the fused kernel; ``bench/interference.py`` measures both
-on the paper's cell in one run.
+Layout and pruning are those of the fused kernel (chunks of 64 configurations that LLVM
+vectorises, radius-sum classes, box pairs skipped per chunk by a bounding-box bound, FMA
+contraction only); ``bench/interference.py`` measures both on the paper's cell in one run.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 from numba import njit, prange
 
-from .segments import segment_box, segment_segment
+from .segments import closest_parameters, inverse_or_zero, segment_box
 
-_BLOCK = 256  # configurations per parallel task
+_CHUNK = 64  # configurations per vectorised chunk
+_BLOCKS = 64  # parallel work items (≥ threads, for load balance)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -42,57 +46,142 @@ def _to_box(pose, x, y, z):
     )
 
 
-@njit(cache=True, error_model="numpy", fastmath=False)
-def _one(seg, radii, cap_pairs, box_pairs, boxes, poses, fixed):
-    """(collide, clearance, pair) of one configuration; seg (L, 2, 3), poses (K, 3, 4)."""
-    best = np.inf
-    bestp = -1
-    hit = False
-    for p in range(cap_pairs.shape[0]):
-        a = cap_pairs[p, 0]
-        b = cap_pairs[p, 1]
-        d, _, _ = segment_segment(
-            (seg[a, 0, 0], seg[a, 0, 1], seg[a, 0, 2]), (seg[a, 1, 0], seg[a, 1, 1], seg[a, 1, 2]),
-            (seg[b, 0, 0], seg[b, 0, 1], seg[b, 0, 2]), (seg[b, 1, 0], seg[b, 1, 1], seg[b, 1, 2]),
-        )  # fmt: skip
-        cl = d - radii[a] - radii[b]
-        hit = hit or cl <= 0.0
-        if cl < best:
-            best = cl
-            bestp = p
-    n_cap = cap_pairs.shape[0]
-    for p in range(box_pairs.shape[0]):
-        a = box_pairs[p, 0]
-        k = box_pairs[p, 1]
-        lo = (boxes[k, 0], boxes[k, 1], boxes[k, 2])
-        hi = (boxes[k, 3], boxes[k, 4], boxes[k, 5])
-        if fixed:
-            p0 = (seg[a, 0, 0], seg[a, 0, 1], seg[a, 0, 2])
-            p1 = (seg[a, 1, 0], seg[a, 1, 1], seg[a, 1, 2])
-        else:
-            p0 = _to_box(poses[k], seg[a, 0, 0], seg[a, 0, 1], seg[a, 0, 2])
-            p1 = _to_box(poses[k], seg[a, 1, 0], seg[a, 1, 1], seg[a, 1, 2])
-        d, _ = segment_box(p0, p1, lo, hi)
-        cl = d - radii[a]
-        hit = hit or cl <= 0.0
-        if cl < best:
-            best = cl
-            bestp = n_cap + p
-    return hit, best, bestp
-
-
 @njit(cache=True, error_model="numpy", parallel=True)
-def _check_kernel(segs, radii, cap_pairs, box_pairs, boxes, poses, fixed, collide, clear, pair):
-    n = segs.shape[0]
-    n_blocks = (n + _BLOCK - 1) // _BLOCK
+def _check_kernel(
+    segs, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, fixed, collide, clear,
+    pair,
+):  # fmt: skip
+    """Blocks of chunks in parallel (numba prange), see :func:`_check_block`."""
+    n_chunks = (segs.shape[0] + _CHUNK - 1) // _CHUNK
+    n_blocks = min(n_chunks, _BLOCKS)
     for blk in prange(n_blocks):
-        for i in range(blk * _BLOCK, min(n, (blk + 1) * _BLOCK)):
-            h, c, p = _one(
-                segs[i], radii, cap_pairs, box_pairs, boxes, poses[0 if fixed else i], fixed
-            )
-            collide[i] = h
-            clear[i] = c
-            pair[i] = p
+        _check_block(
+            segs, (n_chunks * blk) // n_blocks, (n_chunks * (blk + 1)) // n_blocks, radii,
+            cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, fixed, collide, clear, pair,
+        )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _check_block(
+    segs, c0, c1, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, fixed,
+    collide, clear, pair,
+):  # fmt: skip
+    """Chunks c0..c1-1 of _CHUNK configurations, in the layout of the fused kernel of
+    :mod:`kinematics.interference` (loops over a full chunk that LLVM vectorises; a short
+    last chunk padded with copies of its last row): segment origins and directions
+    transposed into scratch, every capsule pair's squared distance exactly (one square root
+    per radius-sum class at the end), every box pair in the box's frame, skipped for the
+    whole chunk when the gap between the segment's bounding box and the box proves it can
+    neither collide nor be the minimum."""
+    n = segs.shape[0]
+    n_links = segs.shape[1]
+    n_cls = class_rsum.shape[0]
+    n_cap = cap_pairs.shape[0]
+    P = np.empty((n_links, 3, _CHUNK))
+    D = np.empty((n_links, 3, _CHUNK))
+    A = np.empty((n_links, _CHUNK))
+    IA = np.empty((n_links, _CHUNK))
+    Q = np.empty((6, _CHUNK))
+    bd2 = np.empty((n_cls, _CHUNK))
+    bp2 = np.empty((n_cls, _CHUNK), dtype=np.int64)
+    best = np.empty(_CHUNK)
+    bestp = np.empty(_CHUNK, dtype=np.int64)
+    hit = np.empty(_CHUNK, dtype=np.bool_)
+    for c in range(c0, c1):
+        i0 = c * _CHUNK
+        m = min(_CHUNK, n - i0)
+        for L in range(n_links):
+            for i in range(_CHUNK):
+                row = i0 + min(i, m - 1)
+                for j in range(3):
+                    P[L, j, i] = segs[row, L, 0, j]
+                    D[L, j, i] = segs[row, L, 1, j] - segs[row, L, 0, j]
+            for i in range(_CHUNK):
+                aa = D[L, 0, i] * D[L, 0, i] + D[L, 1, i] * D[L, 1, i] + D[L, 2, i] * D[L, 2, i]
+                A[L, i] = aa
+                IA[L, i] = inverse_or_zero(aa)
+        bd2[:, :] = np.inf
+        bp2[:, :] = -1
+        hit[:] = False
+        for p in range(n_cap):
+            la = cap_pairs[p, 0]
+            lb = cap_pairs[p, 1]
+            k = pclass[p]
+            r2 = class_rsum[k] * class_rsum[k]
+            for i in range(_CHUNK):
+                rx = P[la, 0, i] - P[lb, 0, i]
+                ry = P[la, 1, i] - P[lb, 1, i]
+                rz = P[la, 2, i] - P[lb, 2, i]
+                d1x = D[la, 0, i]
+                d1y = D[la, 1, i]
+                d1z = D[la, 2, i]
+                d2x = D[lb, 0, i]
+                d2y = D[lb, 1, i]
+                d2z = D[lb, 2, i]
+                s, t = closest_parameters(
+                    rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, A[la, i], A[lb, i],
+                    IA[la, i], IA[lb, i],
+                )  # fmt: skip
+                ex = rx + s * d1x - t * d2x
+                ey = ry + s * d1y - t * d2y
+                ez = rz + s * d1z - t * d2z
+                d2 = ex * ex + ey * ey + ez * ez
+                better = d2 < bd2[k, i]
+                bd2[k, i] = d2 if better else bd2[k, i]
+                bp2[k, i] = p if better else bp2[k, i]
+                hit[i] = hit[i] | (d2 <= r2)
+        for i in range(_CHUNK):
+            best[i] = np.inf
+            bestp[i] = -1
+        for k in range(n_cls):
+            rs = class_rsum[k]
+            for i in range(_CHUNK):
+                cl = math.sqrt(bd2[k, i]) - rs
+                better = cl < best[i]
+                best[i] = cl if better else best[i]
+                bestp[i] = bp2[k, i] if better else bestp[i]
+        for p in range(box_pairs.shape[0]):
+            la = box_pairs[p, 0]
+            kb = box_pairs[p, 1]
+            ra = radii[la]
+            lo = (boxes[kb, 0], boxes[kb, 1], boxes[kb, 2])
+            hi = (boxes[kb, 3], boxes[kb, 4], boxes[kb, 5])
+            for i in range(_CHUNK):
+                x0, y0, z0 = P[la, 0, i], P[la, 1, i], P[la, 2, i]
+                x1, y1, z1 = x0 + D[la, 0, i], y0 + D[la, 1, i], z0 + D[la, 2, i]
+                if not fixed:
+                    pose = poses[i0 + min(i, m - 1), kb]
+                    x0, y0, z0 = _to_box(pose, x0, y0, z0)
+                    x1, y1, z1 = _to_box(pose, x1, y1, z1)
+                Q[0, i], Q[1, i], Q[2, i] = x0, y0, z0
+                Q[3, i], Q[4, i], Q[5, i] = x1, y1, z1
+            needed = 0
+            for i in range(_CHUNK):
+                gx = _gap(Q[0, i], Q[3, i], lo[0], hi[0])
+                gy = _gap(Q[1, i], Q[4, i], lo[1], hi[1])
+                gz = _gap(Q[2, i], Q[5, i], lo[2], hi[2])
+                lim = max(best[i], 0.0) + ra
+                needed += 1 if gx * gx + gy * gy + gz * gz <= lim * lim else 0
+            if needed == 0:
+                continue
+            pp = n_cap + p
+            for i in range(_CHUNK):
+                d, _ = segment_box((Q[0, i], Q[1, i], Q[2, i]), (Q[3, i], Q[4, i], Q[5, i]), lo, hi)
+                cl = d - ra
+                better = cl < best[i]
+                best[i] = cl if better else best[i]
+                bestp[i] = pp if better else bestp[i]
+                hit[i] = hit[i] | (cl <= 0.0)
+        for i in range(m):
+            collide[i0 + i] = hit[i]
+            clear[i0 + i] = best[i]
+            pair[i0 + i] = bestp[i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _gap(a, b, lo, hi):
+    """Gap between the interval spanned by a, b and [lo, hi] (0 if they overlap)."""
+    return max(max(lo - max(a, b), min(a, b) - hi), 0.0)
 
 
 @dataclass(frozen=True)
@@ -148,6 +237,9 @@ def check_capsules(
         poses = np.ascontiguousarray(np.asarray(box_poses, dtype=np.float64))
         if poses.shape != (n, bx.shape[0], 3, 4):
             raise ValueError(f"box_poses: expected ({n}, {bx.shape[0]}, 3, 4), got {poses.shape}")
+    rsum, pclass = np.unique(r[cp[:, 0]] + r[cp[:, 1]], return_inverse=True)
+    rsum = np.ascontiguousarray(rsum, dtype=np.float64)
+    pclass = np.ascontiguousarray(pclass.reshape(-1), dtype=np.int64)
     collide = np.empty(n, dtype=np.bool_)
     clear = np.empty(n)
     pair = np.empty(n, dtype=np.int64)
@@ -155,8 +247,9 @@ def check_capsules(
     if threads is not None:
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
     try:
-        with numba.parallel_chunksize(1) if n > 8 * _BLOCK else contextlib.nullcontext():
-            _check_kernel(segs, r, cp, bp, bx, poses, fixed, collide, clear, pair)
+        dynamic = n > 4 * _CHUNK * numba.get_num_threads()
+        with numba.parallel_chunksize(1) if dynamic else contextlib.nullcontext():
+            _check_kernel(segs, r, cp, pclass, rsum, bp, bx, poses, fixed, collide, clear, pair)
     finally:
         numba.set_num_threads(old)
     return CapsuleResult(collide, clear, pair)
