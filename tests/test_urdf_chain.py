@@ -471,3 +471,13 @@ def test_bad_mimic(tmp_path):
     p = _edit(tmp_path, '<mimic joint="hinge"', '<mimic joint="weld"')
     with pytest.raises(ConfigError, match=r"joint 'copy': <mimic joint='weld'>"):
         uc.load_urdf_chain(p)
+
+
+def test_joint_validation():
+    from kinematics.robots import Joint
+
+    with pytest.raises(ConfigError, match=r"joint j: unit 'deg' is not one of"):
+        Joint("j", "deg", 0.0, 1.0)
+    with pytest.raises(ConfigError, match="must be finite"):
+        Joint("j", "rad", -math.inf, 1.0)
+    assert Joint("j", "m", 0.0, 0.0).upper == 0.0
