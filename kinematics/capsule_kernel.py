@@ -1,0 +1,291 @@
+"""Data-driven interference check over capsule lists (any cell, any robot kinds).
+
+Input per configuration: the capsule axis segments of every link (what
+:meth:`kinematics.robots.RobotKind.link_segments` gives, moved into the cell frame) and the
+poses of the boxes (oriented boxes: lo/hi in the box's own frame; fixed boxes need no
+pose). The pair lists come from :func:`kinematics.pairs.derive_pairs`. Per configuration
+the kernel returns whether any pair collides (clearance ≤ 0), the minimum clearance
+(segment distance minus radii) and the pair attaining it (any of them at a tie) — pairs
+are numbered capsule pairs first, then box pairs. Distances are the exact ones of
+:mod:`kinematics.segments` (:func:`~kinematics.segments.closest_parameters`,
+:func:`~kinematics.segments.segment_box`, the functions the fused kernel of
+:mod:`kinematics.interference` inlines); a box pair is computed in the box's frame (the
+segment moved by the inverse pose).
+
+Layout and pruning are those of the fused kernel (chunks of 64 configurations that LLVM
+vectorises, radius-sum classes, box pairs skipped per chunk by a bounding-box bound, FMA
+contraction only); ``bench/interference.py`` measures both on the paper's cell in one run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from .segments import closest_parameters, inverse_or_zero, segment_box
+
+_CHUNK = 64  # configurations per vectorised chunk
+_BLOCKS = 64  # parallel work items (≥ threads, for load balance)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _to_box(pose, x, y, z):
+    """Point (x, y, z) of the cell frame in the frame of a box with pose (3, 4): Rᵀ(p - t)."""
+    dx = x - pose[0, 3]
+    dy = y - pose[1, 3]
+    dz = z - pose[2, 3]
+    return (
+        pose[0, 0] * dx + pose[1, 0] * dy + pose[2, 0] * dz,
+        pose[0, 1] * dx + pose[1, 1] * dy + pose[2, 1] * dz,
+        pose[0, 2] * dx + pose[1, 2] * dy + pose[2, 2] * dz,
+    )
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _check_kernel(
+    segs, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, fixed, collide, clear,
+    pair,
+):  # fmt: skip
+    """Blocks of chunks in parallel (numba prange), see :func:`_check_block`."""
+    n_chunks = (segs.shape[0] + _CHUNK - 1) // _CHUNK
+    n_blocks = min(n_chunks, _BLOCKS)
+    for blk in prange(n_blocks):
+        _check_block(
+            segs, (n_chunks * blk) // n_blocks, (n_chunks * (blk + 1)) // n_blocks, radii,
+            cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, fixed, collide, clear, pair,
+        )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _check_block(
+    segs, c0, c1, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, fixed,
+    collide, clear, pair,
+):  # fmt: skip
+    """Chunks c0..c1-1 of _CHUNK configurations, in the layout of the fused kernel of
+    :mod:`kinematics.interference` (loops over a full chunk that LLVM vectorises; a short
+    last chunk padded with copies of its last row): segment origins and directions
+    transposed into scratch, every capsule pair's squared distance exactly (one square root
+    per radius-sum class at the end), every box pair in the box's frame, skipped for the
+    whole chunk when the gap between the segment's bounding box and the box proves it can
+    neither collide nor be the minimum."""
+    n = segs.shape[0]
+    n_links = segs.shape[1]
+    n_cls = class_rsum.shape[0]
+    n_cap = cap_pairs.shape[0]
+    P = np.empty((n_links, 3, _CHUNK))
+    D = np.empty((n_links, 3, _CHUNK))
+    A = np.empty((n_links, _CHUNK))
+    IA = np.empty((n_links, _CHUNK))
+    Q = np.empty((6, _CHUNK))
+    bd2 = np.empty((n_cls, _CHUNK))
+    bp2 = np.empty((n_cls, _CHUNK), dtype=np.int64)
+    best = np.empty(_CHUNK)
+    bestp = np.empty(_CHUNK, dtype=np.int64)
+    hit = np.empty(_CHUNK, dtype=np.bool_)
+    for c in range(c0, c1):
+        i0 = c * _CHUNK
+        m = min(_CHUNK, n - i0)
+        for L in range(n_links):
+            for i in range(_CHUNK):
+                row = i0 + min(i, m - 1)
+                for j in range(3):
+                    P[L, j, i] = segs[row, L, 0, j]
+                    D[L, j, i] = segs[row, L, 1, j] - segs[row, L, 0, j]
+            for i in range(_CHUNK):
+                aa = D[L, 0, i] * D[L, 0, i] + D[L, 1, i] * D[L, 1, i] + D[L, 2, i] * D[L, 2, i]
+                A[L, i] = aa
+                IA[L, i] = inverse_or_zero(aa)
+        bd2[:, :] = np.inf
+        bp2[:, :] = -1
+        hit[:] = False
+        for p in range(n_cap):
+            la = cap_pairs[p, 0]
+            lb = cap_pairs[p, 1]
+            k = pclass[p]
+            r2 = class_rsum[k] * class_rsum[k]
+            for i in range(_CHUNK):
+                rx = P[la, 0, i] - P[lb, 0, i]
+                ry = P[la, 1, i] - P[lb, 1, i]
+                rz = P[la, 2, i] - P[lb, 2, i]
+                d1x = D[la, 0, i]
+                d1y = D[la, 1, i]
+                d1z = D[la, 2, i]
+                d2x = D[lb, 0, i]
+                d2y = D[lb, 1, i]
+                d2z = D[lb, 2, i]
+                s, t = closest_parameters(
+                    rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, A[la, i], A[lb, i],
+                    IA[la, i], IA[lb, i],
+                )  # fmt: skip
+                ex = rx + s * d1x - t * d2x
+                ey = ry + s * d1y - t * d2y
+                ez = rz + s * d1z - t * d2z
+                d2 = ex * ex + ey * ey + ez * ez
+                better = d2 < bd2[k, i]
+                bd2[k, i] = d2 if better else bd2[k, i]
+                bp2[k, i] = p if better else bp2[k, i]
+                hit[i] = hit[i] | (d2 <= r2)
+        for i in range(_CHUNK):
+            best[i] = np.inf
+            bestp[i] = -1
+        for k in range(n_cls):
+            rs = class_rsum[k]
+            for i in range(_CHUNK):
+                cl = math.sqrt(bd2[k, i]) - rs
+                better = cl < best[i]
+                best[i] = cl if better else best[i]
+                bestp[i] = bp2[k, i] if better else bestp[i]
+        for p in range(box_pairs.shape[0]):
+            la = box_pairs[p, 0]
+            kb = box_pairs[p, 1]
+            ra = radii[la]
+            lo = (boxes[kb, 0], boxes[kb, 1], boxes[kb, 2])
+            hi = (boxes[kb, 3], boxes[kb, 4], boxes[kb, 5])
+            for i in range(_CHUNK):
+                x0, y0, z0 = P[la, 0, i], P[la, 1, i], P[la, 2, i]
+                x1, y1, z1 = x0 + D[la, 0, i], y0 + D[la, 1, i], z0 + D[la, 2, i]
+                if not fixed:
+                    pose = poses[i0 + min(i, m - 1), kb]
+                    x0, y0, z0 = _to_box(pose, x0, y0, z0)
+                    x1, y1, z1 = _to_box(pose, x1, y1, z1)
+                Q[0, i], Q[1, i], Q[2, i] = x0, y0, z0
+                Q[3, i], Q[4, i], Q[5, i] = x1, y1, z1
+            needed = 0
+            for i in range(_CHUNK):
+                gx = _gap(Q[0, i], Q[3, i], lo[0], hi[0])
+                gy = _gap(Q[1, i], Q[4, i], lo[1], hi[1])
+                gz = _gap(Q[2, i], Q[5, i], lo[2], hi[2])
+                lim = max(best[i], 0.0) + ra
+                needed += 1 if gx * gx + gy * gy + gz * gz <= lim * lim else 0
+            if needed == 0:
+                continue
+            pp = n_cap + p
+            for i in range(_CHUNK):
+                d, _ = segment_box((Q[0, i], Q[1, i], Q[2, i]), (Q[3, i], Q[4, i], Q[5, i]), lo, hi)
+                cl = d - ra
+                better = cl < best[i]
+                best[i] = cl if better else best[i]
+                bestp[i] = pp if better else bestp[i]
+                hit[i] = hit[i] | (cl <= 0.0)
+        for i in range(m):
+            collide[i0 + i] = hit[i]
+            clear[i0 + i] = best[i]
+            pair[i0 + i] = bestp[i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _gap(a, b, lo, hi):
+    """Gap between the interval spanned by a, b and [lo, hi] (0 if they overlap)."""
+    return max(max(lo - max(a, b), min(a, b) - hi), 0.0)
+
+
+@dataclass(frozen=True)
+class CapsuleResult:
+    """Per-configuration verdicts (N,): collide, minimum clearance [m], its pair index."""
+
+    collide: np.ndarray
+    clearance: np.ndarray
+    min_pair: np.ndarray
+
+
+def _index_pairs(name: str, a, n_cols: int, limits: tuple[int, int]) -> np.ndarray:
+    arr = np.ascontiguousarray(np.asarray(a, dtype=np.int64).reshape(-1, n_cols))
+    for col, lim in enumerate(limits):
+        if arr.size and (arr[:, col].min() < 0 or arr[:, col].max() >= lim):
+            raise ValueError(f"{name}: column {col} must index 0..{lim - 1}")
+    return arr
+
+
+def check_capsules(
+    segments, radii, cap_pairs, box_pairs=(), boxes=(), box_poses=None, *, threads=None
+) -> CapsuleResult:
+    """Interference of N configurations given as capsule lists.
+
+    Args:
+        segments: (N, L, 2, 3) [m] capsule axis ends in the cell frame.
+        radii: (L,) [m] capsule radii.
+        cap_pairs: (P, 2) link index pairs.
+        box_pairs: (Q, 2) (link index, box index) pairs.
+        boxes: (K, 6) lo (3), hi (3) [m] of each box in its own frame.
+        box_poses: None (every box axis-aligned in the cell frame) or (N, K, 3, 4) [m] the
+            pose of each box in each configuration (p_cell = R p_box + t).
+        threads: numba threads for this call (benchmarks).
+    """
+    segs = np.ascontiguousarray(np.asarray(segments, dtype=np.float64))
+    if segs.ndim != 4 or segs.shape[2:] != (2, 3):
+        raise ValueError(f"segments: expected shape (N, L, 2, 3), got {segs.shape}")
+    n, n_links = segs.shape[:2]
+    if not np.isfinite(segs).all():
+        raise ValueError("segments: contain NaN or infinite coordinates")
+    r = np.ascontiguousarray(np.asarray(radii, dtype=np.float64))
+    if r.shape != (n_links,) or not (np.isfinite(r).all() and (r >= 0).all()):
+        raise ValueError(f"radii: expected ({n_links},) finite values >= 0")
+    bx = np.ascontiguousarray(np.asarray(boxes, dtype=np.float64).reshape(-1, 6))
+    if (bx[:, :3] > bx[:, 3:]).any():
+        raise ValueError("boxes: lo must be <= hi on every axis")
+    cp = _index_pairs("cap_pairs", cap_pairs, 2, (n_links, n_links))
+    bp = _index_pairs("box_pairs", box_pairs, 2, (n_links, bx.shape[0]))
+    fixed = box_poses is None
+    if fixed:
+        poses = np.zeros((1, max(bx.shape[0], 1), 3, 4))
+    else:
+        poses = np.ascontiguousarray(np.asarray(box_poses, dtype=np.float64))
+        if poses.shape != (n, bx.shape[0], 3, 4):
+            raise ValueError(f"box_poses: expected ({n}, {bx.shape[0]}, 3, 4), got {poses.shape}")
+    rsum, pclass = np.unique(r[cp[:, 0]] + r[cp[:, 1]], return_inverse=True)
+    rsum = np.ascontiguousarray(rsum, dtype=np.float64)
+    pclass = np.ascontiguousarray(pclass.reshape(-1), dtype=np.int64)
+    collide = np.empty(n, dtype=np.bool_)
+    clear = np.empty(n)
+    pair = np.empty(n, dtype=np.int64)
+    old = numba.get_num_threads()
+    if threads is not None:
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
+    try:
+        dynamic = n > 4 * _CHUNK * numba.get_num_threads()
+        with numba.parallel_chunksize(1) if dynamic else contextlib.nullcontext():
+            _check_kernel(segs, r, cp, pclass, rsum, bp, bx, poses, fixed, collide, clear, pair)
+    finally:
+        numba.set_num_threads(old)
+    return CapsuleResult(collide, clear, pair)
+
+
+def paper_cell_inputs(model, q):
+    """The paper's cell (a :class:`kinematics.model.CellModel`) as capsule lists for
+    :func:`check_capsules`: (segments, radii, cap_pairs, box_pairs, boxes, box_poses), pairs in
+    the model's order (capsule pairs, then box pairs), box 0 the turntable (axis-aligned in
+    frame 1, its pose from φ by :func:`kinematics.tripod.to_frame0`), then the obstacles.
+    Also returns the model pair index of every pair of the list, (P + Q,)."""
+    from . import model as M
+    from .interference import link_segments, validate_configurations
+    from .tripod import to_frame0
+
+    q = validate_configurations(q)
+    segs = link_segments(model, q)
+    radii = model.radii[: M.N_LINKS].copy()
+    kind = model.pair_kind
+    caps = np.flatnonzero(kind == M.KIND_CAPSULE)
+    boxes_idx = np.flatnonzero(kind != M.KIND_CAPSULE)
+    cap_pairs = model.pairs[caps]
+    box_pairs = np.stack([model.pairs[boxes_idx, 0], model.pairs[boxes_idx, 1] - M.TURNTABLE], 1)
+    g = model.geom
+    tt = list(g[M.G_TT_LO : M.G_TT_LO + 3]) + list(g[M.G_TT_HI : M.G_TT_HI + 3])
+    boxes = np.array([tt] + [list(o) for o in model.obstacles], dtype=np.float64)
+    n = q.shape[0]
+    poses = np.zeros((n, boxes.shape[0], 3, 4))
+    poses[:, 1:, :, :3] = np.eye(3)
+    c, s = np.cos(q[:, 3]), np.sin(q[:, 3])
+    zero = np.zeros(n)
+    t = np.stack(to_frame0((zero, zero, zero), c, s, g[M.G_X0], g[M.G_Y0]), axis=1)
+    poses[:, 0, :, 3] = t
+    for k, e in enumerate(np.eye(3)):
+        col = np.stack(to_frame0((zero + e[0], zero + e[1], zero + e[2]), c, s, g[M.G_X0],
+                                 g[M.G_Y0]), axis=1)  # fmt: skip
+        poses[:, 0, :, k] = col - t
+    order = np.concatenate([caps, boxes_idx])
+    return segs, radii, cap_pairs, box_pairs, boxes, poses, order
