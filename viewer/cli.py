@@ -166,9 +166,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _registrars():
     """Subcommands that live next to the code they drive (imported lazily when run)."""
+    from sweep.cli import REGISTRARS as sweep_registrars
+
     from . import commands
 
-    return commands.REGISTRARS
+    return commands.REGISTRARS + sweep_registrars
 
 
 def main(argv: Sequence[str] | None = None) -> int:
