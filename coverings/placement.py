@@ -150,11 +150,13 @@ def _nearest(surface, p):
     return arg, best
 
 
-def _nearest_squared(tree, a: np.ndarray) -> np.ndarray:
-    """Squared distance [voxels², int64] from each lattice point of ``a`` (n, 3) to the
-    nearest point of the k-d tree of lattice points (exact: integers far below 2⁵³)."""
-    d, _ = tree.query(a.astype(np.float64), k=1)
-    return np.rint(np.asarray(d) ** 2).astype(np.int64)
+@njit(cache=True, parallel=True)
+def _brute_min(a, b):
+    """min over a (n, 3), b (m, 3) int64 lattice points of the squared distance."""
+    out = np.empty(a.shape[0], dtype=np.int64)
+    for n in prange(a.shape[0]):
+        out[n] = _nearest(b, a[n])[1]
+    return out
 
 
 @dataclass(frozen=True)
@@ -207,7 +209,6 @@ class PlacementChecker:
         self.points = subcell_points(serial_area, subsample)
         self.subsample = subsample
         self.threshold = threshold(scene, self.delta, diagonal)
-        self._surface_tree = None  # k-d tree of the tripod surface, built on first far check
 
     def serial_voxels(self, x_s: float, y_s: float, lam: float) -> VoxelSet:
         """The serial area in frame 0 for a placement (the set the distance is taken to)."""
@@ -235,14 +236,10 @@ class PlacementChecker:
                 if d2 != best:
                     raise RuntimeError("distance transform and surface search disagree")
             dist = math.sqrt(best) * d
-        else:  # everything beyond the indexed margin: exact nearest surface voxels
+        else:  # everything beyond the indexed margin: exact brute force over surfaces
             sv = self.serial_voxels(x_s, y_s, lam)
             s_surf = surface_indices(sv)
-            if self._surface_tree is None:  # exact nearest neighbours, O(m log n)
-                from scipy.spatial import cKDTree
-
-                self._surface_tree = cKDTree(self.index.surface.astype(np.float64))
-            dd = _nearest_squared(self._surface_tree, s_surf)
+            dd = _brute_min(s_surf, self.index.surface)
             j = int(np.argmin(dd))
             s_idx = s_surf[j]
             t_idx = self.index.surface[_nearest(self.index.surface, s_idx)[0]]

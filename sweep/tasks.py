@@ -6,7 +6,8 @@ Outputs per design point (columns of :func:`result_columns`; units in the names)
   layer's inner and inner ∪ boundary voxel counts times δ³ (δ²), :mod:`coverings.layers`;
 * ``placement.<set>.distance_mm`` / ``.verdict`` / ``.pose``: the smallest distance Δ
   between the technological areas over the set's poses, its verdict (eq. 56,
-  :class:`coverings.placement.PlacementChecker`) and the pose that gave it;
+  :meth:`coverings.placement.PlacementChecker.map`) and the pose that gave it; Δ beyond
+  the checker's indexed margin (300 mm) is recorded as +inf (verdict ``safe``);
 * ``shared_reach.certain_voxels`` / ``.possible_voxels`` (and ``_m3`` = count·δ³): voxels
   both robots can reach — the tripod workspace in frame 0 (at the pose's φ, or swept over
   every φ) ∩ the serial arm's workspace placed by the point's (x_s, y_s, λ) (re-voxelised
@@ -283,6 +284,8 @@ class _Evaluator:
         return row
 
     def _outputs(self, scene: Scene, row: dict) -> None:
+        from coverings.placement import verdict_of
+
         o = self.spec.outputs
         keys = resource_keys(self.spec, scene)
         tri = self.layers("tripod", keys["tripod"], scene) if "tripod" in keys else {}
@@ -299,10 +302,10 @@ class _Evaluator:
                 best = None
                 for pn in poses:
                     cfg = _pose_named(scene, pn)
-                    r = self.checker(scene, keys, tri, ser, cfg.phi).check(cfg.x_s, cfg.y_s,
-                                                                          cfg.lam)  # fmt: skip
-                    if best is None or r.distance < best[0]:
-                        best = (r.distance, r.verdict, pn)
+                    ch = self.checker(scene, keys, tri, ser, cfg.phi)
+                    dist = float(ch.map([cfg.x_s], [cfg.y_s], [cfg.lam])[0, 0, 0])
+                    if best is None or dist < best[0]:
+                        best = (dist, verdict_of(dist, ch.threshold), pn)
                 assert best is not None
                 row[f"placement.{name}.distance_mm"] = best[0] / MM
                 row[f"placement.{name}.verdict"] = best[1]
