@@ -132,6 +132,8 @@ def make_executor(scheduler: str | None = None, workers: int | None = None,
         return Executor(SynchronousExecutor(), 1, None, "synchronous (this process)")
     from distributed import Client, LocalCluster
 
+    if logging.getLogger().getEffectiveLevel() >= logging.WARNING:
+        logging.getLogger("distributed").setLevel(logging.WARNING)
     if scheduler:
         if workers is not None:
             raise SpecError("--workers is for a local cluster; the cluster at --scheduler "

@@ -194,8 +194,9 @@ class SweepSpec:
     _scene_data: dict = field(default_factory=dict, compare=False, repr=False)
 
     def scene_data(self) -> dict:
-        """A fresh copy of the scene file's parsed TOML."""
-        return copy.deepcopy(self._scene_data)
+        """A copy of the scene file's parsed TOML that :func:`apply_parameters` may change
+        (tables copied; lists are copied there before an entry is set)."""
+        return {k: dict(v) if isinstance(v, dict) else v for k, v in self._scene_data.items()}
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -236,7 +237,7 @@ def apply_parameters(data: dict, params: dict[str, float]) -> dict:
         v: float | int = float(value)
         if unit_of(key) == "" and float(v).is_integer():
             v = int(v)
-        tab = data.setdefault(table, {})
+        tab = data[table] = dict(data.get(table, {}))
         if idx is None:
             tab[name] = v
         else:
@@ -246,6 +247,7 @@ def apply_parameters(data: dict, params: dict[str, float]) -> dict:
                 raise SpecError(
                     f"parameter {key!r}: the scene has no list {table}.{name} with an entry {i}"
                 )
+            tab[name] = lst = list(lst)
             lst[i] = v
     return data
 

@@ -126,10 +126,15 @@ def resource_keys(spec: SweepSpec, scene: Scene) -> dict[str, str]:
 
 def load_layers_if_current(scene: Scene, names: tuple[str, ...]) -> dict | None:
     """The scene's layer files (assets/coverings/<scene>/) if every named one is current."""
-    from coverings.store import load_layers
+    from coverings.store import CoveringFileError, layer_path, load_layer
 
-    layers, problems = load_layers(scene, None, names)
-    return None if problems else layers
+    layers = {}
+    for name in names:
+        try:
+            layers[name] = load_layer(layer_path(scene, name), scene)
+        except CoveringFileError:
+            return None
+    return layers
 
 
 def build_layers(scene: Scene, names: tuple[str, ...]) -> dict:
