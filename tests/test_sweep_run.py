@@ -1,0 +1,232 @@
+"""Running sweeps (sweep.run, sweep.store, sweep.tasks): serial reference, resumability, a
+worker killed mid-sweep, a cluster started with the ``dask scheduler`` / ``dask worker``
+commands."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from coverings.placement import PlacementChecker, placement_areas
+from coverings.store import load_layers
+from kinematics.config import ASSETS, load_scene
+from kinematics.params import DEG, MM
+from kinematics.serial import serial_frame_pose
+from sweep.design import design_points
+from sweep.run import make_executor, run_sweep
+from sweep.spec import SpecError, spec_from_dict
+from sweep.store import ResultStore, StoreError, read_table
+from sweep.tasks import VOLATILE
+
+SPEC = {
+    "name": "test_small",
+    "scene": str(ASSETS / "scenes" / "paper.toml"),
+    "parameters": {
+        "placement.x_mm": {"min": -400, "max": -100, "steps": 4},
+        "placement.lambda_deg": {"values": [100, 150]},
+        "serial.link_diameter_mm": {"values": [30, 0]},  # 0: invalid, recorded as an error
+    },
+    "outputs": {
+        "volumes": ["serial_workspace"],
+        "shared_reach": "swept",
+        "placement": {"sets": {"current": ["current"],
+                               "fig13": ["Fig. 13a placement: areas safe",
+                                         "Fig. 13b placement: collision possible"]}},
+    },
+}  # fmt: skip
+ENV = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+
+
+def rows(table):
+    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in table.to_pylist()]
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return spec_from_dict(SPEC)
+
+
+@pytest.fixture(scope="module")
+def reference(spec, tmp_path_factory):
+    """The serial run (--scheduler synchronous)."""
+    out = tmp_path_factory.mktemp("ref") / "store"
+    with make_executor("synchronous") as ex:
+        res = run_sweep(spec, out, ex, progress=False)
+    assert res.computed == res.total == 16
+    return rows(read_table(out))
+
+
+def test_serial_results_are_the_existing_computations(spec, reference):
+    scene = load_scene()
+    layers, _ = load_layers(scene)
+    tri, ser = placement_areas(scene, layers)
+    pc = PlacementChecker(scene, tri, ser)
+    ws = layers["tripod_workspace_swept"]
+    sw = layers["serial_workspace"]
+    assert [r["index"] for r in reference] == list(range(16))
+    for r in reference:
+        if r["serial.link_diameter_mm"] == 0:
+            assert "serial.link_diameter_mm" in r["error"] and r["placement.current.verdict"] is None
+            continue
+        assert r["error"] is None
+        x, lam = r["placement.x_mm"] * MM, r["placement.lambda_deg"] * DEG
+        y = scene.pose.y_s
+        c = pc.check(x, y, lam)
+        d = r["placement.current.distance_mm"]
+        if math.isinf(d):  # beyond the checker's indexed margin: safe
+            assert c.distance > pc.index.margin and c.verdict == "safe"
+        else:
+            assert d == pytest.approx(c.distance / MM, abs=1e-9)
+        assert r["placement.current.verdict"] == c.verdict
+        rot, t = serial_frame_pose(scene.serial, x, y, lam)
+        moved = sw.possible.transformed(rot, t, frame="frame0")
+        assert r["shared_reach.possible_voxels"] == (moved & ws.possible).count
+        assert r["serial_workspace.possible_m2"] == pytest.approx(sw.possible.count * 25e-6)
+        # the set's worst pose is one of its poses, at a distance no larger than each
+        f13 = [pc.check(p.x_s, p.y_s, p.lam).distance / MM
+               for p in (scene.pose_named(n) for n in SPEC["outputs"]["placement"]["sets"]["fig13"])]  # fmt: skip
+        assert r["placement.fig13.distance_mm"] == pytest.approx(min(f13), abs=1e-9)
+
+
+def test_store_keeps_spec_hash_and_program_version(spec, tmp_path):
+    with make_executor("synchronous") as ex:
+        run_sweep(spec, tmp_path / "s", ex, progress=False, spec_text="# text")
+    meta = json.loads((tmp_path / "s" / "sweep.json").read_text())
+    assert meta["spec_hash"] == spec.hash and meta["spec"] == spec.to_json()
+    assert "multirobot" in meta["program_version"] and meta["spec_text"] == "# text"
+    other = spec_from_dict({**SPEC, "parameters": {"placement.x_mm": {"values": [-300]}}})
+    with pytest.raises(StoreError, match="another sweep"):
+        ResultStore(tmp_path / "s", other)
+
+
+class Interrupt(Exception):
+    pass
+
+
+def test_resume_computes_only_the_missing_points(spec, reference, tmp_path):
+    out = tmp_path / "store"
+    seen = []
+
+    def stop_after_two_tasks(r):
+        seen.append(len(r))
+        if len(seen) == 2:
+            raise Interrupt
+
+    with make_executor("synchronous") as ex, pytest.raises(Interrupt):
+        run_sweep(spec, out, ex, progress=False, on_rows=stop_after_two_tasks, points_per_task=3)
+    done = ResultStore(out, spec).done_keys()
+    assert len(done) == 6  # two whole tasks written, nothing else
+    (out / "parts" / "part-999-junk.parquet.tmp").write_bytes(b"half a file")  # ignored
+    computed = []
+    with make_executor("synchronous") as ex:
+        res = run_sweep(spec, out, ex, progress=False, on_rows=lambda r: computed.extend(r))
+    assert res.already == 6 and res.computed == 10
+    assert {r["key"] for r in computed} == {p.key for p in design_points(spec)} - done
+    assert rows(read_table(out)) == reference
+    with make_executor("synchronous") as ex:  # complete: nothing more to do
+        assert run_sweep(spec, out, ex, progress=False).computed == 0
+
+
+def test_bad_scheduler_options():
+    with pytest.raises(SpecError, match="--workers"):
+        make_executor(None, 0)
+    with pytest.raises(SpecError, match="--scheduler"):
+        make_executor("localhost:8786")
+    with pytest.raises(SpecError, match="synchronous"):
+        make_executor("synchronous", 2)
+
+
+@pytest.mark.slow
+def test_killed_worker_sweep_completes_identical_to_serial(spec, reference, tmp_path):
+    killed = []
+    with make_executor(None, 2) as ex:
+        client = ex.client
+
+        def kill_a_busy_worker(_rows):
+            if killed:
+                return
+            busy = [w for w, keys in client.processing().items() if keys]
+            if not busy:
+                return
+            pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+        res = run_sweep(spec, tmp_path / "store", ex, progress=False,
+                        on_rows=kill_a_busy_worker, points_per_task=1)  # fmt: skip
+    assert killed, "no worker was busy after the first task"
+    with pytest.raises(ProcessLookupError):
+        os.kill(killed[0], 0)
+    assert res.computed == 16
+    assert rows(read_table(tmp_path / "store")) == reference
+
+
+def _dask(*args, **kw):
+    exe = Path(sys.executable).parent / "dask"
+    return subprocess.Popen([str(exe), *args], env=ENV, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, **kw)  # fmt: skip
+
+
+@pytest.mark.slow
+def test_sweep_on_a_scheduler_and_two_workers_started_as_processes(spec, reference, tmp_path):
+    from distributed import Client
+
+    sched_file = tmp_path / "scheduler.json"
+    procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                   "--scheduler-file", str(sched_file))]  # fmt: skip
+    try:
+        for _ in range(600):
+            if sched_file.exists():
+                break
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        for _ in range(2):
+            procs.append(_dask("worker", address, "--nthreads", "1", "--nworkers", "1",
+                               "--no-dashboard", "--host", "127.0.0.1"))  # fmt: skip
+        with Client(address, timeout=60) as c:
+            c.wait_for_workers(2, timeout=120)
+            assert len(c.scheduler_info()["workers"]) == 2
+        spec_file = tmp_path / "small.toml"
+        spec_file.write_text(_toml(SPEC))
+        out = tmp_path / "store"
+        cmd = [sys.executable, "-m", "viewer.cli", "sweep", str(spec_file), "--out", str(out),
+               "--scheduler", address, "--json", "--quiet"]  # fmt: skip
+        run = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
+        assert run.returncode == 0, run.stderr
+        summary = json.loads(run.stdout)
+        assert summary["computed"] == 16 and summary["errors"] == 8
+        assert "2 workers" in summary["executor"]
+        assert rows(read_table(out)) == reference
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def _toml(d, prefix=""):
+    """A tiny TOML writer for the test spec (tables of scalars and lists)."""
+    lines, tables = [], []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            tables.append((k, v))
+        else:
+            lines.append(f"{json.dumps(k) if '.' in k else k} = {json.dumps(v)}")
+    out = "\n".join(lines) + "\n"
+    for k, v in tables:
+        name = f"{prefix}.{json.dumps(k) if '.' in k else k}" if prefix else (
+            json.dumps(k) if "." in k else k)  # fmt: skip
+        out += f"[{name}]\n" + _toml(v, name)
+    return out
