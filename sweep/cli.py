@@ -8,13 +8,21 @@ import math
 
 
 def _add_cluster_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scheduler", default=None,
-                   help="tcp://HOST:PORT of a running Dask scheduler, or 'synchronous' (this "
-                        "process, serially); default: a LocalCluster")  # fmt: skip
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: one per core)")  # fmt: skip
-    p.add_argument("--numba-threads", type=int, default=1,
-                   help="Numba threads per task on a cluster (default 1: one per worker)")  # fmt: skip
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        help="tcp://HOST:PORT of a running Dask scheduler, or 'synchronous' (this "
+        "process, serially); default: a LocalCluster",
+    )
+    p.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: one per core)"
+    )
+    p.add_argument(
+        "--numba-threads",
+        type=int,
+        default=1,
+        help="Numba threads per task on a cluster (default 1: one per worker)",
+    )
 
 
 def _executor(args):
@@ -30,11 +38,18 @@ def _executor(args):
 def _sweep(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="parameter sweep of the cell on Dask (results: Parquet)")
     p.add_argument("spec", help="sweep file (TOML), e.g. assets/sweeps/serial_placement.toml")
-    p.add_argument("--out", default=None,
-                   help="result store directory (default out/sweeps/<sweep name>); a rerun "
-                        "computes only the points missing from it")  # fmt: skip
-    p.add_argument("--points-per-task", type=int, default=None,
-                   help="design points per Dask task (default: sized for >= 100 ms per task)")  # fmt: skip
+    p.add_argument(
+        "--out",
+        default=None,
+        help="result store directory (default out/sweeps/<sweep name>); a rerun "
+        "computes only the points missing from it",
+    )
+    p.add_argument(
+        "--points-per-task",
+        type=int,
+        default=None,
+        help="design points per Dask task (default: sized for >= 100 ms per task)",
+    )
     _add_cluster_options(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -53,8 +68,14 @@ def _sweep(sub: argparse._SubParsersAction) -> None:
         out = Path(args.out) if args.out else Path("out") / "sweeps" / spec.name
         text = Path(args.spec).read_text(encoding="utf-8")
         with _executor(args) as ex:
-            res = run_sweep(spec, out, ex, progress=not args.quiet, spec_text=text,
-                            points_per_task=args.points_per_task)  # fmt: skip
+            res = run_sweep(
+                spec,
+                out,
+                ex,
+                progress=not args.quiet,
+                spec_text=text,
+                points_per_task=args.points_per_task,
+            )
             where = ex.description
         st = res.stats
         summary = {
@@ -77,7 +98,8 @@ def _sweep(sub: argparse._SubParsersAction) -> None:
             print(  # noqa: T201
                 f"sweep {spec.name} ({spec.hash}): {res.total} points, {res.already} already "
                 f"in {out}, {res.computed} computed ({res.errors} with an error) in "
-                f"{res.seconds:.1f} s" + (f" = {rate:.1f} points/s" if rate else "")
+                f"{res.seconds:.1f} s"
+                + (f" = {rate:.1f} points/s" if rate else "")
                 + f" on {where}, {st.tasks} tasks"
             )
         return 0
@@ -93,42 +115,97 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
         help="best placement (x_s, y_s, λ) of the serial arm: coarse sweep on Dask + local "
         "refinement; writes a scene file with the best one",
     )
-    q.add_argument("scene", nargs="?", default=None,
-                   help="scene TOML file (default: the paper's scene)")  # fmt: skip
-    q.add_argument("--x-range-mm", type=float, nargs=3, metavar=("MIN", "MAX", "STEP"),
-                   default=(-800.0, 400.0, 100.0), help="x_s range and coarse step [mm]")  # fmt: skip
-    q.add_argument("--y-range-mm", type=float, nargs=3, metavar=("MIN", "MAX", "STEP"),
-                   default=(-800.0, 400.0, 100.0), help="y_s range and coarse step [mm]")  # fmt: skip
-    q.add_argument("--lambda-range-deg", type=float, nargs=3, metavar=("MIN", "MAX", "STEP"),
-                   default=(0.0, 345.0, 15.0), help="λ range and coarse step [deg]")  # fmt: skip
-    q.add_argument("--final-step-mm", type=float, default=25.0,
-                   help="refinement lattice step of x_s, y_s [mm] (default 25)")  # fmt: skip
-    q.add_argument("--final-step-deg", type=float, default=3.75,
-                   help="refinement lattice step of λ [deg] (default 3.75)")  # fmt: skip
-    q.add_argument("--objective", choices=("shared-reach", "footprint", "distance"),
-                   default="shared-reach",
-                   help="maximise the shared reach, minimise the footprint, or minimise the "
-                        "distance between the technological areas")  # fmt: skip
-    q.add_argument("--require", choices=("safe", "possible"), default="safe",
-                   help="verdict the poses' technological areas must have (possible = do "
-                        "not intersect)")  # fmt: skip
-    q.add_argument("--pose", action="append", default=None,
-                   help="named pose of the scene that must be safe (repeatable; default: the "
-                        "scene's current pose)")  # fmt: skip
-    q.add_argument("--trajectory", action="append", default=[],
-                   help="trajectory file that must be collision-free (repeatable)")  # fmt: skip
-    q.add_argument("--work-zone-mm", type=float, nargs=6,
-                   metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
-                   help="box in frame 0 both robots must reach (certain voxels)")  # fmt: skip
-    q.add_argument("--reach", choices=("swept", "pose"), default="swept",
-                   help="tripod workspace for the shared reach: swept over φ or at the pose's φ")  # fmt: skip
+    q.add_argument(
+        "scene", nargs="?", default=None, help="scene TOML file (default: the paper's scene)"
+    )
+    q.add_argument(
+        "--x-range-mm",
+        type=float,
+        nargs=3,
+        metavar=("MIN", "MAX", "STEP"),
+        default=(-800.0, 400.0, 100.0),
+        help="x_s range and coarse step [mm]",
+    )
+    q.add_argument(
+        "--y-range-mm",
+        type=float,
+        nargs=3,
+        metavar=("MIN", "MAX", "STEP"),
+        default=(-800.0, 400.0, 100.0),
+        help="y_s range and coarse step [mm]",
+    )
+    q.add_argument(
+        "--lambda-range-deg",
+        type=float,
+        nargs=3,
+        metavar=("MIN", "MAX", "STEP"),
+        default=(0.0, 345.0, 15.0),
+        help="λ range and coarse step [deg]",
+    )
+    q.add_argument(
+        "--final-step-mm",
+        type=float,
+        default=25.0,
+        help="refinement lattice step of x_s, y_s [mm] (default 25)",
+    )
+    q.add_argument(
+        "--final-step-deg",
+        type=float,
+        default=3.75,
+        help="refinement lattice step of λ [deg] (default 3.75)",
+    )
+    q.add_argument(
+        "--objective",
+        choices=("shared-reach", "footprint", "distance"),
+        default="shared-reach",
+        help="maximise the shared reach, minimise the footprint, or minimise the "
+        "distance between the technological areas",
+    )
+    q.add_argument(
+        "--require",
+        choices=("safe", "possible"),
+        default="safe",
+        help="verdict the poses' technological areas must have (possible = do not intersect)",
+    )
+    q.add_argument(
+        "--pose",
+        action="append",
+        default=None,
+        help="named pose of the scene that must be safe (repeatable; default: the "
+        "scene's current pose)",
+    )
+    q.add_argument(
+        "--trajectory",
+        action="append",
+        default=[],
+        help="trajectory file that must be collision-free (repeatable)",
+    )
+    q.add_argument(
+        "--work-zone-mm",
+        type=float,
+        nargs=6,
+        metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+        help="box in frame 0 both robots must reach (certain voxels)",
+    )
+    q.add_argument(
+        "--reach",
+        choices=("swept", "pose"),
+        default="swept",
+        help="tripod workspace for the shared reach: swept over φ or at the pose's φ",
+    )
     q.add_argument("--seeds", type=int, default=3, help="coarse points refined (default 3)")
-    q.add_argument("--radius", type=int, default=2,
-                   help="final exhaustive neighbourhood, in final steps (default 2)")  # fmt: skip
+    q.add_argument(
+        "--radius",
+        type=int,
+        default=2,
+        help="final exhaustive neighbourhood, in final steps (default 2)",
+    )
     q.add_argument("--top", type=int, default=3, help="placements printed (default 3)")
-    q.add_argument("--out", default=None,
-                   help="scene file written with the best placement (default "
-                        "out/<scene>_optimized.toml)")  # fmt: skip
+    q.add_argument(
+        "--out",
+        default=None,
+        help="scene file written with the best placement (default out/<scene>_optimized.toml)",
+    )
     _add_cluster_options(q)
     q.add_argument("--json", action="store_true")
 
@@ -145,11 +222,17 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
             Axis("--lambda-range-deg", lr[0], lr[1], lr[2], args.final_step_deg, "deg"),
         )
         problem = Problem(
-            scene=args.scene, axes=axes, objective=args.objective, require=args.require,
-            poses=tuple(args.pose or [CURRENT]), trajectories=tuple(args.trajectory),
-            reach=args.reach, zone_mm=tuple(args.work_zone_mm) if args.work_zone_mm else None,
-            seeds=args.seeds, radius=args.radius,
-        )  # fmt: skip
+            scene=args.scene,
+            axes=axes,
+            objective=args.objective,
+            require=args.require,
+            poses=tuple(args.pose or [CURRENT]),
+            trajectories=tuple(args.trajectory),
+            reach=args.reach,
+            zone_mm=tuple(args.work_zone_mm) if args.work_zone_mm else None,
+            seeds=args.seeds,
+            radius=args.radius,
+        )
         with _executor(args) as ex:
             res = optimize_placement(problem, ex)
         out: dict = {
@@ -167,9 +250,11 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
         if args.json:
             print(json.dumps(out, indent=2, ensure_ascii=False, default=float))  # noqa: T201
         else:
-            lines = [f"optimize placement ({problem.objective}, areas {problem.require}): "
-                     f"{res.evaluated} placements evaluated ({res.coarse_points} coarse, "
-                     f"{res.feasible_points} feasible), {res.rounds} refinement rounds"]  # fmt: skip
+            lines = [
+                f"optimize placement ({problem.objective}, areas {problem.require}): "
+                f"{res.evaluated} placements evaluated ({res.coarse_points} coarse, "
+                f"{res.feasible_points} feasible), {res.rounds} refinement rounds"
+            ]
             if not res.best:
                 lines.append("no placement meets the constraints")
             for i, e in enumerate(out["best"]):

@@ -60,15 +60,18 @@ class Axis:
     def __post_init__(self) -> None:
         u = self.unit
         if not (math.isfinite(self.lo) and math.isfinite(self.hi)) or not self.lo <= self.hi:
-            raise SpecError(f"{self.name}: range [{self.lo:g}, {self.hi:g}] {u} must have "
-                            "finite min <= max")  # fmt: skip
+            raise SpecError(
+                f"{self.name}: range [{self.lo:g}, {self.hi:g}] {u} must have finite min <= max"
+            )
         for what, s in (("step", self.coarse), ("final step", self.final)):
             if not (math.isfinite(s) and s > 0):
                 raise SpecError(f"{self.name}: {what} = {s:g} {u} must be > 0 {u}")
         m = self.coarse / self.final
         if abs(m - round(m)) > 1e-9 or round(m) < 1:
-            raise SpecError(f"{self.name}: step {self.coarse:g} {u} must be a whole multiple "
-                            f"of the final step {self.final:g} {u}")  # fmt: skip
+            raise SpecError(
+                f"{self.name}: step {self.coarse:g} {u} must be a whole multiple "
+                f"of the final step {self.final:g} {u}"
+            )
 
     @property
     def n_final(self) -> int:
@@ -117,13 +120,19 @@ class Problem:
         outputs: dict[str, Any] = {
             "shared_reach": self.reach,
             "trajectories": list(self.trajectories),
-            "placement": {"tripod_area": self.tripod_area, "diagonal": self.diagonal,
-                          "sets": {"required": list(self.poses)}},  # fmt: skip
+            "placement": {
+                "tripod_area": self.tripod_area,
+                "diagonal": self.diagonal,
+                "sets": {"required": list(self.poses)},
+            },
         }
         if self.zone_mm is not None:
             outputs["reach_zone_mm"] = list(self.zone_mm)
-        data: dict[str, Any] = {"name": "optimize_placement", "parameters": params,
-                                "outputs": outputs}  # fmt: skip
+        data: dict[str, Any] = {
+            "name": "optimize_placement",
+            "parameters": params,
+            "outputs": outputs,
+        }
         if self.scene is not None:
             data["scene"] = str(Path(self.scene).resolve())
         return spec_from_dict(data, source="<optimize placement>", base_dir=Path.cwd())
@@ -148,14 +157,16 @@ def feasible(problem: Problem, row: dict) -> bool:
 def score(problem: Problem, row: dict) -> tuple[float, ...]:
     """Larger is better (compared as a tuple)."""
     if problem.objective == "shared-reach":
-        return (float(row["shared_reach.certain_voxels"]),
-                float(row["shared_reach.possible_voxels"]))  # fmt: skip
+        return (
+            float(row["shared_reach.certain_voxels"]),
+            float(row["shared_reach.possible_voxels"]),
+        )
     if problem.objective == "footprint":
         return (-float(row["footprint_m2"]),)
     return (-float(row["placement.required.distance_mm"]),)
 
 
-Lattice = tuple[int, int, int]
+Lattice = tuple[int, ...]  # (i, j, k) final-lattice indices
 
 
 @dataclass
@@ -235,8 +246,11 @@ def optimize_placement(problem: Problem, ex: Executor) -> OptimizeResult:
             rounds += 1
             cand = {}
             for c in incumbents:
-                cand[c] = [tuple(c[k] + d[k] * step[k] for k in range(3))
-                           for d in itertools.product((-1, 0, 1), repeat=3) if any(d)]  # fmt: skip
+                cand[c] = [
+                    tuple(c[k] + d[k] * step[k] for k in range(3))
+                    for d in itertools.product((-1, 0, 1), repeat=3)
+                    if any(d)
+                ]
             s.evaluate(x for v in cand.values() for x in v)
             moved = False
             new = []
@@ -268,11 +282,11 @@ def optimize_placement(problem: Problem, ex: Executor) -> OptimizeResult:
         if new == incumbents:
             break
         incumbents = list(dict.fromkeys(new))
-    ranked = sorted(set(incumbents), key=lambda c: (s.value(c), tuple(-i for i in c)),
-                    reverse=True)  # fmt: skip
+    ranked = sorted(set(incumbents), key=lambda c: (s.value(c), tuple(-i for i in c)), reverse=True)
     n_good = sum(s.good(c) for c in s.rows)
-    return OptimizeResult(problem, [s.rows[c] for c in ranked], len(s.rows), n_coarse, n_good,
-                          rounds, s.stats, s.rows)  # fmt: skip
+    return OptimizeResult(
+        problem, [s.rows[c] for c in ranked], len(s.rows), n_coarse, n_good, rounds, s.stats, s.rows
+    )
 
 
 # ------------------------------------------------------------------------------ scene file

@@ -121,8 +121,9 @@ class Executor:
         self.close()
 
 
-def make_executor(scheduler: str | None = None, workers: int | None = None,
-                  numba_threads: int | None = 1) -> Executor:  # fmt: skip
+def make_executor(
+    scheduler: str | None = None, workers: int | None = None, numba_threads: int | None = 1
+) -> Executor:
     """The executor for ``--scheduler`` / ``--workers`` (see the module docstring)."""
     if workers is not None and workers < 1:
         raise SpecError(f"--workers = {workers}: must be an integer >= 1")
@@ -136,24 +137,31 @@ def make_executor(scheduler: str | None = None, workers: int | None = None,
         logging.getLogger("distributed").setLevel(logging.WARNING)
     if scheduler:
         if workers is not None:
-            raise SpecError("--workers is for a local cluster; the cluster at --scheduler "
-                            "has its own workers")  # fmt: skip
+            raise SpecError(
+                "--workers is for a local cluster; the cluster at --scheduler has its own workers"
+            )
         if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
-            raise SpecError(f"--scheduler = {scheduler!r}: expected tcp://HOST:PORT or "
-                            "'synchronous'")  # fmt: skip
+            raise SpecError(
+                f"--scheduler = {scheduler!r}: expected tcp://HOST:PORT or 'synchronous'"
+            )
         try:
             client = Client(scheduler, timeout=30)
         except OSError as exc:
             raise SpecError(f"--scheduler {scheduler}: cannot connect ({exc})") from exc
         n = max(1, len(client.scheduler_info()["workers"]))
-        return Executor(client, n, numba_threads, f"cluster at {scheduler} ({n} workers)",
-                        [client])  # fmt: skip
+        return Executor(client, n, numba_threads, f"cluster at {scheduler} ({n} workers)", [client])
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.WARNING)  # fmt: skip
+    cluster = LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.WARNING,
+    )
     client = Client(cluster)
-    return Executor(client, n, numba_threads, f"LocalCluster ({n} workers × 1 thread)",
-                    [cluster, client])  # fmt: skip
+    return Executor(
+        client, n, numba_threads, f"LocalCluster ({n} workers × 1 thread)", [cluster, client]
+    )
 
 
 # ------------------------------------------------------------------------------ the loop
@@ -183,9 +191,15 @@ class RunStats:
     point_seconds: float = 0.0  # sum of the points' own times [s]
 
 
-def evaluate_points(ex: Executor, spec: SweepSpec, points: list[Point],
-                    on_rows: Callable[[Rows], None], *, points_per_task: int | None = None,
-                    stats: RunStats | None = None) -> RunStats:  # fmt: skip
+def evaluate_points(
+    ex: Executor,
+    spec: SweepSpec,
+    points: list[Point],
+    on_rows: Callable[[Rows], None],
+    *,
+    points_per_task: int | None = None,
+    stats: RunStats | None = None,
+) -> RunStats:
     """Compute ``points`` on the executor; ``on_rows`` receives each task's rows as it
     completes (in completion order)."""
     stats = stats or RunStats()
@@ -211,8 +225,9 @@ def evaluate_points(ex: Executor, spec: SweepSpec, points: list[Point],
     ppt = points_per_task or spec.points_per_task
 
     def submit(group: tuple, batch: list[Point]) -> Any:
-        fut = client.submit(run_batch, spec, batch, {k: shared[k] for k in group},
-                            ex.numba_threads, pure=False)  # fmt: skip
+        fut = client.submit(
+            run_batch, spec, batch, {k: shared[k] for k in group}, ex.numba_threads, pure=False
+        )
         meta[id(fut)] = (group, batch, time.perf_counter(), 1)
         return fut
 
@@ -243,8 +258,9 @@ def evaluate_points(ex: Executor, spec: SweepSpec, points: list[Point],
         if fut.status != "finished":
             exc = fut.exception()
             if attempt >= MAX_ATTEMPTS:
-                raise RuntimeError(f"a task of {len(batch)} points failed {attempt} times: "
-                                   f"{exc!r}") from exc  # fmt: skip
+                raise RuntimeError(
+                    f"a task of {len(batch)} points failed {attempt} times: {exc!r}"
+                ) from exc
             log.warning("task failed (%r); resubmitting it (attempt %d)", exc, attempt + 1)
             for k in group:  # scattered data lost with its workers: scatter it again
                 if getattr(shared[k], "status", "finished") != "finished":
@@ -286,9 +302,16 @@ class SweepResult:
     stats: RunStats
 
 
-def run_sweep(spec: SweepSpec, store_dir, ex: Executor, *, progress: bool = True,
-              spec_text: str = "", on_rows: Callable[[Rows], None] | None = None,
-              points_per_task: int | None = None) -> SweepResult:  # fmt: skip
+def run_sweep(
+    spec: SweepSpec,
+    store_dir,
+    ex: Executor,
+    *,
+    progress: bool = True,
+    spec_text: str = "",
+    on_rows: Callable[[Rows], None] | None = None,
+    points_per_task: int | None = None,
+) -> SweepResult:
     """Compute the points of ``spec`` missing from the store at ``store_dir``."""
     t0 = time.perf_counter()
     store = ResultStore(store_dir, spec, spec_text=spec_text)
@@ -296,12 +319,23 @@ def run_sweep(spec: SweepSpec, store_dir, ex: Executor, *, progress: bool = True
     done = store.done_keys()
     todo = [p for p in points if p.key not in done]
     already = len(points) - len(todo)
-    log.info("%d design points, %d in the store, %d to compute on %s", len(points), already,
-             len(todo), ex.description)  # fmt: skip
+    log.info(
+        "%d design points, %d in the store, %d to compute on %s",
+        len(points),
+        already,
+        len(todo),
+        ex.description,
+    )
     from tqdm import tqdm
 
-    bar = tqdm(total=len(points), initial=already, desc=f"sweep {spec.name}", unit="pt",
-               disable=not progress, dynamic_ncols=True)  # fmt: skip
+    bar = tqdm(
+        total=len(points),
+        initial=already,
+        desc=f"sweep {spec.name}",
+        unit="pt",
+        disable=not progress,
+        dynamic_ncols=True,
+    )
     errors = 0
 
     def sink(rows: Rows) -> None:
@@ -316,5 +350,6 @@ def run_sweep(spec: SweepSpec, store_dir, ex: Executor, *, progress: bool = True
         stats = evaluate_points(ex, spec, todo, sink, points_per_task=points_per_task)
     finally:
         bar.close()
-    return SweepResult(store, len(points), already, len(todo), errors,
-                       time.perf_counter() - t0, stats)  # fmt: skip
+    return SweepResult(
+        store, len(points), already, len(todo), errors, time.perf_counter() - t0, stats
+    )

@@ -113,7 +113,7 @@ class Parameter:
             return np.array([0.5 * (self.lo + self.hi)])
         return np.linspace(self.lo, self.hi, n)
 
-    def from_unit(self, u: np.ndarray) -> np.ndarray:
+    def from_unit(self, u: np.ndarray | float) -> np.ndarray:
         """Map u ∈ [0, 1) to the parameter: lo + u·(hi − lo), or the ⌊u·n⌋-th listed value."""
         u = np.asarray(u, dtype=np.float64)
         if self.values is not None:
@@ -347,8 +347,10 @@ def _parameter(key: str, raw: Any, design: str) -> Parameter:
         raise SpecError(f"{where}: min = {lo:g}{_u(unit)} must be < max = {hi:g}{_u(unit)}")
     steps = t.integer("steps", 1, MAX_POINTS)
     if design == "grid" and steps is None:
-        raise SpecError(f"{where}.steps: missing; a grid design needs the number of values in "
-                        f"[{lo:g}, {hi:g}]{_u(unit)} (an integer >= 1)")  # fmt: skip
+        raise SpecError(
+            f"{where}.steps: missing; a grid design needs the number of values in "
+            f"[{lo:g}, {hi:g}]{_u(unit)} (an integer >= 1)"
+        )
     if design != "grid" and steps is not None:
         raise SpecError(f"{where}.steps: only for a grid design (this one is {design!r})")
     t.done()
@@ -364,7 +366,9 @@ def _read_text(path: Path, what: str) -> str:
         raise SpecError(f"{what}: cannot read {path}: {exc}") from None
 
 
-def spec_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | None = None) -> SweepSpec:
+def spec_from_dict(
+    data: dict, *, source: str = "<dict>", base_dir: Path | None = None
+) -> SweepSpec:
     """Build a validated :class:`SweepSpec` from parsed TOML (paths relative to base_dir)."""
     base_dir = base_dir or Path.cwd()
     top = _T("", data)
@@ -393,16 +397,20 @@ def spec_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | None 
             raise SpecError("design: n and seed are for random / sobol designs, not a grid")
     else:
         if n is None:
-            raise SpecError(f"design.n: missing; a {design} design needs the number of points "
-                            f"(an integer in [1, {MAX_POINTS}])")  # fmt: skip
+            raise SpecError(
+                f"design.n: missing; a {design} design needs the number of points "
+                f"(an integer in [1, {MAX_POINTS}])"
+            )
         if seed is None:
             raise SpecError(f"design.seed: missing; a {design} design needs a seed (integer >= 0)")
     d.done()
 
     raw_params = top.data.pop("parameters", None)
     if not isinstance(raw_params, dict) or not raw_params:
-        raise SpecError("[parameters]: missing or empty; name at least one scene key to vary "
-                        "(e.g. [parameters.\"placement.x_mm\"] min = -500, max = 500, steps = 11)")  # fmt: skip
+        raise SpecError(
+            "[parameters]: missing or empty; name at least one scene key to vary "
+            '(e.g. [parameters."placement.x_mm"] min = -500, max = 500, steps = 11)'
+        )
     params = tuple(_parameter(k, v, design) for k, v in raw_params.items())
     if design == "grid":
         total = math.prod(len(p.grid_values()) for p in params)
@@ -425,16 +433,23 @@ def spec_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | None 
     zone = None
     if "reach_zone_mm" in o.data:
         z = o.data.pop("reach_zone_mm")
-        ok = isinstance(z, list) and len(z) == 6 and all(
-            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in z
-        )  # fmt: skip
+        ok = (
+            isinstance(z, list)
+            and len(z) == 6
+            and all(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                for v in z
+            )
+        )
         if not ok or not all(z[k] < z[k + 3] for k in range(3)):
-            raise SpecError(f"outputs.reach_zone_mm = {z!r}: expected [x0, y0, z0, x1, y1, z1] "
-                            "mm in frame 0 with x0 < x1, y0 < y1, z0 < z1")  # fmt: skip
+            raise SpecError(
+                f"outputs.reach_zone_mm = {z!r}: expected [x0, y0, z0, x1, y1, z1] "
+                "mm in frame 0 with x0 < x1, y0 < y1, z0 < z1"
+            )
         if reach == "none":
             raise SpecError("outputs.reach_zone_mm: needs outputs.shared_reach = 'pose' or 'swept'")
         zone = tuple(float(v) * 1e-3 for v in z)
-    traj = []
+    traj: list[TrajectoryInput] = []
     for s in o.strings("trajectories"):
         path = base_dir / s
         label = path.stem
@@ -454,16 +469,22 @@ def spec_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | None 
         known = [p.name for p in base.poses]
         for set_name in list(st.data):
             if not _NAME_RE.match(set_name):
-                raise SpecError(f"outputs.placement.sets: set name {set_name!r} must be letters, "
-                                "digits, '_' or '-'")  # fmt: skip
+                raise SpecError(
+                    f"outputs.placement.sets: set name {set_name!r} must be letters, "
+                    "digits, '_' or '-'"
+                )
             poses = st.strings(set_name)
             if not poses:
-                raise SpecError(f"outputs.placement.sets.{set_name}: empty; list pose names of "
-                                f"the scene or {CURRENT!r}")  # fmt: skip
+                raise SpecError(
+                    f"outputs.placement.sets.{set_name}: empty; list pose names of "
+                    f"the scene or {CURRENT!r}"
+                )
             for pn in poses:
                 if pn != CURRENT and pn not in known:
-                    raise SpecError(f"outputs.placement.sets.{set_name}: no pose named {pn!r} "
-                                    f"in the scene; known: {[CURRENT, *known]}")  # fmt: skip
+                    raise SpecError(
+                        f"outputs.placement.sets.{set_name}: no pose named {pn!r} "
+                        f"in the scene; known: {[CURRENT, *known]}"
+                    )
             sets.append((set_name, tuple(poses)))
         if not sets:
             sets = [(CURRENT, (CURRENT,))]
@@ -472,18 +493,27 @@ def spec_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | None 
     o.done()
     outputs = Outputs(tuple(volumes), placement, reach, zone, tuple(traj))
     if not (volumes or placement or reach != "none" or traj):
-        raise SpecError("[outputs]: nothing to compute; give volumes, placement, shared_reach "
-                        "or trajectories")  # fmt: skip
+        raise SpecError(
+            "[outputs]: nothing to compute; give volumes, placement, shared_reach or trajectories"
+        )
 
     r = _T("run", top.data.pop("run", {}))
     ppt = r.integer("points_per_task", 1, 10**7)
     r.done()
     top.done()
     return SweepSpec(
-        name=name, scene_source=str(scene_path), scene_text=scene_text, design=design,
-        parameters=params, outputs=outputs, n=n, seed=seed, points_per_task=ppt,
-        source=source, _scene_data=scene_data,
-    )  # fmt: skip
+        name=name,
+        scene_source=str(scene_path),
+        scene_text=scene_text,
+        design=design,
+        parameters=params,
+        outputs=outputs,
+        n=n,
+        seed=seed,
+        points_per_task=ppt,
+        source=source,
+        _scene_data=scene_data,
+    )
 
 
 def load_spec(path: str | Path) -> SweepSpec:

@@ -42,7 +42,7 @@ import time
 import traceback
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -77,16 +77,26 @@ def result_columns(spec: SweepSpec) -> list[tuple[str, str]]:
         cols += [(f"{v}.certain_{u}", "float"), (f"{v}.possible_{u}", "float")]
     if o.placement is not None:
         for name, _ in o.placement.sets:
-            cols += [(f"placement.{name}.distance_mm", "float"),
-                     (f"placement.{name}.verdict", "str"), (f"placement.{name}.pose", "str")]  # fmt: skip
+            cols += [
+                (f"placement.{name}.distance_mm", "float"),
+                (f"placement.{name}.verdict", "str"),
+                (f"placement.{name}.pose", "str"),
+            ]
         cols.append(("footprint_m2", "float"))
     if o.shared_reach != "none":
-        cols += [(f"shared_reach.{w}_{u}", t) for w in ("certain", "possible")
-                 for u, t in (("voxels", "int"), ("m3", "float"))]  # fmt: skip
+        cols += [
+            (f"shared_reach.{w}_{u}", t)
+            for w in ("certain", "possible")
+            for u, t in (("voxels", "int"), ("m3", "float"))
+        ]
     for tr in o.trajectories:
         p = f"trajectory.{tr.label}"
-        cols += [(f"{p}.collides", "bool"), (f"{p}.proven_free", "bool"),
-                 (f"{p}.min_clearance_mm", "float"), (f"{p}.limits_ok", "bool")]  # fmt: skip
+        cols += [
+            (f"{p}.collides", "bool"),
+            (f"{p}.proven_free", "bool"),
+            (f"{p}.min_clearance_mm", "float"),
+            (f"{p}.limits_ok", "bool"),
+        ]
     cols.append(("seconds", "float"))
     return cols
 
@@ -229,8 +239,10 @@ class _Evaluator:
         pl = self.spec.outputs.placement
         assert pl is not None
         swept = pl.tripod_area == "swept"
-        key = (f"checker|{keys['tripod']}|{keys['serial']}|"
-               f"{'swept' if swept else _fkey(phi)}|{pl.voxels}|{pl.diagonal}")  # fmt: skip
+        key = (
+            f"checker|{keys['tripod']}|{keys['serial']}|"
+            f"{'swept' if swept else _fkey(phi)}|{pl.voxels}|{pl.diagonal}"
+        )
 
         def build():
             layers = {**tri, **ser}
@@ -253,8 +265,10 @@ class _Evaluator:
         def build():
             lay = tri["tripod_workspace"]
             rot, t = frame1_transform(phi, tp.base_offset_x, tp.base_offset_y)
-            return (lay.inner.transformed(rot, t, frame="frame0"),
-                    lay.possible.transformed(rot, t, frame="frame0"))  # fmt: skip
+            return (
+                lay.inner.transformed(rot, t, frame="frame0"),
+                lay.possible.transformed(rot, t, frame="frame0"),
+            )
 
         return self.derived(f"reach|{keys['tripod']}|{_fkey(phi)}", build)
 
@@ -262,11 +276,16 @@ class _Evaluator:
         from kinematics.model import CellModel
         from kinematics.motion_bounds import motion_bounds
 
-        payload = {"t": asdict(scene.tripod), "s": asdict(scene.serial),
-                   "tt": asdict(scene.turntable), "o": [asdict(b) for b in scene.obstacles]}  # fmt: skip
+        payload = {
+            "t": asdict(scene.tripod),
+            "s": asdict(scene.serial),
+            "tt": asdict(scene.turntable),
+            "o": [asdict(b) for b in scene.obstacles],
+        }
         key = hashlib.sha256(json.dumps(payload, sort_keys=True, default=float).encode())
-        return self.derived(f"bounds|{key.hexdigest()[:16]}",
-                            lambda: motion_bounds(CellModel.from_scene(scene)))  # fmt: skip
+        return self.derived(
+            f"bounds|{key.hexdigest()[:16]}", lambda: motion_bounds(CellModel.from_scene(scene))
+        )
 
     def evaluate(self, point: Point) -> dict:
         t0 = time.perf_counter()
@@ -298,13 +317,13 @@ class _Evaluator:
         d = scene.covering.delta
         for v in o.volumes:
             lay = tri.get(v) or ser[v]
-            u, w = ("m2", d**2) if v.startswith("serial") else ("m3", d**3)
-            row[f"{v}.certain_{u}"] = lay.inner.count * w
-            row[f"{v}.possible_{u}"] = lay.possible.count * w
+            u, scale = ("m2", d**2) if v.startswith("serial") else ("m3", d**3)
+            row[f"{v}.certain_{u}"] = lay.inner.count * scale
+            row[f"{v}.possible_{u}"] = lay.possible.count * scale
         c = scene.pose
         if o.placement is not None:
             for name, poses in o.placement.sets:
-                best = None
+                best: tuple[float, str, str] | None = None
                 for pn in poses:
                     cfg = _pose_named(scene, pn)
                     ch = self.checker(scene, keys, tri, ser, cfg.phi)
@@ -375,8 +394,9 @@ def placed_trajectory(text: str, source: str, scene: Scene):
 # ------------------------------------------------------------------------------ one task
 
 
-def run_batch(spec: SweepSpec, points: list[Point], shared: dict[str, dict],
-              numba_threads: int | None = 1) -> list[dict]:  # fmt: skip
+def run_batch(
+    spec: SweepSpec, points: list[Point], shared: dict[str, dict], numba_threads: int | None = 1
+) -> list[dict]:
     """One task: the result rows of ``points`` (in order). ``shared`` maps resource keys
     (:func:`resource_keys`) to coverings built once for the whole sweep; others are built
     here. ``numba_threads``: threads of Numba's parallel kernels in this task (1 under a
@@ -384,7 +404,8 @@ def run_batch(spec: SweepSpec, points: list[Point], shared: dict[str, dict],
     if numba_threads is not None:
         import numba
 
-        numba.set_num_threads(max(1, min(numba_threads, numba.config.NUMBA_NUM_THREADS)))
+        top = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
+        numba.set_num_threads(max(1, min(numba_threads, top)))
     ev = _Evaluator(spec, shared)
     return [ev.evaluate(p) for p in points]
 

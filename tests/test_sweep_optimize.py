@@ -63,10 +63,14 @@ def test_optimum_beats_a_brute_force_grid_around_it(result, checker):
 
 
 def test_optimum_is_at_least_the_best_coarse_point(result, checker):
-    coarse = [r for c, r in result.table.items()
-              if all(c[a] % AXES[a].ratio == 0 for a in range(3))]  # fmt: skip
-    safe = [r["placement.required.distance_mm"] for r in coarse
-            if r["placement.required.verdict"] == "safe"]  # fmt: skip
+    coarse = [
+        r for c, r in result.table.items() if all(c[a] % AXES[a].ratio == 0 for a in range(3))
+    ]
+    safe = [
+        r["placement.required.distance_mm"]
+        for r in coarse
+        if r["placement.required.verdict"] == "safe"
+    ]
     assert len(coarse) == result.coarse_points == 5 * 5 * 4
     assert result.best[0]["placement.required.distance_mm"] <= min(safe)
 

@@ -37,11 +37,17 @@ SPEC = {
     "outputs": {
         "volumes": ["serial_workspace"],
         "shared_reach": "swept",
-        "placement": {"sets": {"current": ["current"],
-                               "fig13": ["Fig. 13a placement: areas safe",
-                                         "Fig. 13b placement: collision possible"]}},
+        "placement": {
+            "sets": {
+                "current": ["current"],
+                "fig13": [
+                    "Fig. 13a placement: areas safe",
+                    "Fig. 13b placement: collision possible",
+                ],
+            }
+        },
     },
-}  # fmt: skip
+}
 ENV = {**os.environ, "NUMBA_NUM_THREADS": "1"}
 
 
@@ -74,7 +80,9 @@ def test_serial_results_are_the_existing_computations(spec, reference):
     assert [r["index"] for r in reference] == list(range(16))
     for r in reference:
         if r["serial.link_diameter_mm"] == 0:
-            assert "serial.link_diameter_mm" in r["error"] and r["placement.current.verdict"] is None
+            assert (
+                "serial.link_diameter_mm" in r["error"] and r["placement.current.verdict"] is None
+            )
             continue
         assert r["error"] is None
         x, lam = r["placement.x_mm"] * MM, r["placement.lambda_deg"] * DEG
@@ -91,8 +99,10 @@ def test_serial_results_are_the_existing_computations(spec, reference):
         assert r["shared_reach.possible_voxels"] == (moved & ws.possible).count
         assert r["serial_workspace.possible_m2"] == pytest.approx(sw.possible.count * 25e-6)
         # the set's worst pose is one of its poses, at a distance no larger than each
-        f13 = [pc.check(p.x_s, p.y_s, p.lam).distance / MM
-               for p in (scene.pose_named(n) for n in SPEC["outputs"]["placement"]["sets"]["fig13"])]  # fmt: skip
+        f13 = [
+            pc.check(p.x_s, p.y_s, p.lam).distance / MM
+            for p in (scene.pose_named(n) for n in SPEC["outputs"]["placement"]["sets"]["fig13"])
+        ]
         assert r["placement.fig13.distance_mm"] == pytest.approx(min(f13), abs=1e-9)
 
 
@@ -160,8 +170,14 @@ def test_killed_worker_sweep_completes_identical_to_serial(spec, reference, tmp_
             os.kill(pid, signal.SIGKILL)
             killed.append(pid)
 
-        res = run_sweep(spec, tmp_path / "store", ex, progress=False,
-                        on_rows=kill_a_busy_worker, points_per_task=1)  # fmt: skip
+        res = run_sweep(
+            spec,
+            tmp_path / "store",
+            ex,
+            progress=False,
+            on_rows=kill_a_busy_worker,
+            points_per_task=1,
+        )
     assert killed, "no worker was busy after the first task"
     with pytest.raises(ProcessLookupError):
         os.kill(killed[0], 0)
@@ -171,8 +187,14 @@ def test_killed_worker_sweep_completes_identical_to_serial(spec, reference, tmp_
 
 def _dask(*args, **kw):
     exe = Path(sys.executable).parent / "dask"
-    return subprocess.Popen([str(exe), *args], env=ENV, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, **kw)  # fmt: skip
+    return subprocess.Popen(
+        [str(exe), *args],
+        env=ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
 
 
 @pytest.mark.slow
@@ -180,8 +202,18 @@ def test_sweep_on_a_scheduler_and_two_workers_started_as_processes(spec, referen
     from distributed import Client
 
     sched_file = tmp_path / "scheduler.json"
-    procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                   "--scheduler-file", str(sched_file))]  # fmt: skip
+    procs = [
+        _dask(
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(sched_file),
+        )
+    ]
     try:
         for _ in range(600):
             if sched_file.exists():
@@ -190,16 +222,38 @@ def test_sweep_on_a_scheduler_and_two_workers_started_as_processes(spec, referen
         address = json.loads(sched_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
         for _ in range(2):
-            procs.append(_dask("worker", address, "--nthreads", "1", "--nworkers", "1",
-                               "--no-dashboard", "--host", "127.0.0.1"))  # fmt: skip
+            procs.append(
+                _dask(
+                    "worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--nworkers",
+                    "1",
+                    "--no-dashboard",
+                    "--host",
+                    "127.0.0.1",
+                )
+            )
         with Client(address, timeout=60) as c:
             c.wait_for_workers(2, timeout=120)
             assert len(c.scheduler_info()["workers"]) == 2
         spec_file = tmp_path / "small.toml"
         spec_file.write_text(_toml(SPEC))
         out = tmp_path / "store"
-        cmd = [sys.executable, "-m", "viewer.cli", "sweep", str(spec_file), "--out", str(out),
-               "--scheduler", address, "--json", "--quiet"]  # fmt: skip
+        cmd = [
+            sys.executable,
+            "-m",
+            "viewer.cli",
+            "sweep",
+            str(spec_file),
+            "--out",
+            str(out),
+            "--scheduler",
+            address,
+            "--json",
+            "--quiet",
+        ]
         run = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
         assert run.returncode == 0, run.stderr
         summary = json.loads(run.stdout)
@@ -226,7 +280,10 @@ def _toml(d, prefix=""):
             lines.append(f"{json.dumps(k) if '.' in k else k} = {json.dumps(v)}")
     out = "\n".join(lines) + "\n"
     for k, v in tables:
-        name = f"{prefix}.{json.dumps(k) if '.' in k else k}" if prefix else (
-            json.dumps(k) if "." in k else k)  # fmt: skip
+        name = (
+            f"{prefix}.{json.dumps(k) if '.' in k else k}"
+            if prefix
+            else (json.dumps(k) if "." in k else k)
+        )
         out += f"[{name}]\n" + _toml(v, name)
     return out

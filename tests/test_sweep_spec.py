@@ -40,32 +40,46 @@ def test_shipped_sweeps_load():
 @pytest.mark.parametrize(
     "change, words",
     [
-        ({"parameters": {"placement.x_mm": {"min": 5, "max": 1, "steps": 3}}},
-         ['parameters."placement.x_mm"', "min = 5 mm", "max = 1 mm"]),
-        ({"parameters": {"placement.x_mm": {"min": 0, "max": 1}}},
-         ['parameters."placement.x_mm".steps', "grid", "integer >= 1"]),
-        ({"parameters": {"placement.x_mm": {"min": 0, "max": 1, "steps": 0}}},
-         ["placement.x_mm", "steps = 0", "[1, "]),
-        ({"parameters": {"tripod.leg_min_deg": {"values": [1]}}},
-         ["tripod.leg_min_deg", "not a key of the scene"]),
+        (
+            {"parameters": {"placement.x_mm": {"min": 5, "max": 1, "steps": 3}}},
+            ['parameters."placement.x_mm"', "min = 5 mm", "max = 1 mm"],
+        ),
+        (
+            {"parameters": {"placement.x_mm": {"min": 0, "max": 1}}},
+            ['parameters."placement.x_mm".steps', "grid", "integer >= 1"],
+        ),
+        (
+            {"parameters": {"placement.x_mm": {"min": 0, "max": 1, "steps": 0}}},
+            ["placement.x_mm", "steps = 0", "[1, "],
+        ),
+        (
+            {"parameters": {"tripod.leg_min_deg": {"values": [1]}}},
+            ["tripod.leg_min_deg", "not a key of the scene"],
+        ),
         ({"parameters": {"robot.x_mm": {"values": [1]}}}, ["robot.x_mm", "not a scene key"]),
-        ({"parameters": {"placement.x_mm": {"values": [1, float("nan")]}}},
-         ["values[1]", "finite number mm"]),
+        (
+            {"parameters": {"placement.x_mm": {"values": [1, float("nan")]}}},
+            ["values[1]", "finite number mm"],
+        ),
         ({"parameters": {}}, ["[parameters]", "missing or empty"]),
         ({"design": {"kind": "latin"}}, ["design.kind", "grid", "sobol"]),
         ({"design": {"kind": "sobol", "n": 8}}, ["design.seed", "missing"]),
         ({"design": {"kind": "random", "seed": 1}}, ["design.n", "missing"]),
         ({"outputs": {}}, ["[outputs]", "nothing to compute"]),
         ({"outputs": {"volumes": ["tripod_volume"]}}, ["outputs.volumes", "tripod_volume"]),
-        ({"outputs": {"placement": {"sets": {"a": ["Fig. 99"]}}}},
-         ["outputs.placement.sets.a", "Fig. 99"]),
-        ({"outputs": {"shared_reach": "swept", "reach_zone_mm": [0, 0, 0, 1, 1]}},
-         ["outputs.reach_zone_mm", "mm"]),
+        (
+            {"outputs": {"placement": {"sets": {"a": ["Fig. 99"]}}}},
+            ["outputs.placement.sets.a", "Fig. 99"],
+        ),
+        (
+            {"outputs": {"shared_reach": "swept", "reach_zone_mm": [0, 0, 0, 1, 1]}},
+            ["outputs.reach_zone_mm", "mm"],
+        ),
         ({"outputs": {"trajectories": ["nope.toml"]}}, ["outputs.trajectories", "not found"]),
         ({"colour": "red"}, ["unknown key", "colour"]),
         ({"scene": "missing.toml"}, ["scene", "not found"]),
     ],
-)  # fmt: skip
+)
 def test_bad_specs_name_field_unit_range(change, words):
     d = base()
     for k, v in change.items():
@@ -96,7 +110,9 @@ def test_parameters_map_to_scene_keys():
     # named poses without their own x take the swept one; with their own, keep it
     assert sc.pose_named("Fig. 12a: links intersect").x_s == pytest.approx(-0.25)
     assert sc.pose_named("Fig. 13a placement: areas safe").x_s == pytest.approx(-0.3)
-    d = apply_parameters(s.scene_data(), {"serial.joint_max_deg[1]": 55.0, "tripod.det_j_sign": 1.0})
+    d = apply_parameters(
+        s.scene_data(), {"serial.joint_max_deg[1]": 55.0, "tripod.det_j_sign": 1.0}
+    )
     assert d["serial"]["joint_max_deg"] == [60, 55.0, 180] and d["tripod"]["det_j_sign"] == 1
     assert s.scene_data()["serial"]["joint_max_deg"] == [60, 60, 180]  # the spec is unchanged
     with pytest.raises(ConfigError, match="leg_min_mm"):
@@ -135,7 +151,10 @@ def test_point_key_is_exact_and_order_free():
 
 @pytest.mark.parametrize("kind", ["random", "sobol"])
 def test_sampled_designs_are_seeded_and_in_range(kind):
-    prm = {"placement.x_mm": {"min": -400, "max": -100}, "placement.lambda_deg": {"values": [0, 90, 180]}}
+    prm = {
+        "placement.x_mm": {"min": -400, "max": -100},
+        "placement.lambda_deg": {"values": [0, 90, 180]},
+    }
     s = spec_from_dict(base(design={"kind": kind, "n": 64, "seed": 7}, parameters=prm))
     v = design_values(s)
     assert v.shape == (64, 2)

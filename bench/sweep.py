@@ -1,0 +1,139 @@
+"""Scale of sweeps on Dask: design points/s and placements/s for one worker and for a
+LocalCluster of two, the parallel efficiency, and the per-task overhead, all measured in
+the same run against the synchronous executor (this process, no Dask).
+
+Shows:
+  * ``placements``: a random placement sweep of the serial arm on the paper's scene with
+    the placement verdict and distance only (one placement check per point);
+  * ``points``: the same sweep with the shared-reach volume too (a design point: scene,
+    placement, two moved workspaces, two intersections);
+  * for each: synchronous (one process), LocalCluster of 1 worker, of 2 workers (one
+    thread each); the rate, the ratio to synchronous, the efficiency rate₂ / (2·rate₁);
+  * Dask's own per-task overhead (no-op tasks on the 2-worker cluster) and the sweep's
+    measured overhead per task (task wall time − the points' own time), against the
+    tasks' mean duration.
+Workers are warmed up first (layers scattered, checker indexes built, Numba loaded), so
+the rates are steady-state. Nothing is asserted; best of ``--repeat`` runs.
+
+    python bench/sweep.py [--n 2048] [--repeat 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import _offpath  # noqa: F401  (first: bench/ must not shadow the packages)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def spec(n: int, seed: int, reach: bool):
+    from sweep.spec import spec_from_dict
+
+    out = {"placement": {"sets": {"current": ["current"]}}}
+    if reach:
+        out["shared_reach"] = "swept"
+    return spec_from_dict(
+        {
+            "name": "bench",
+            "scene": str(ROOT / "assets" / "scenes" / "paper.toml"),
+            "design": {"kind": "random", "n": n, "seed": seed},
+            "parameters": {
+                "placement.x_mm": {"min": -800, "max": 400},
+                "placement.y_mm": {"min": -800, "max": 400},
+                "placement.lambda_deg": {"min": 0, "max": 360},
+            },
+            "outputs": out,
+        }
+    )
+
+
+def timed(ex, sp, repeat: int):
+    """Best wall time [s] of a fresh sweep of ``sp``, and its stats."""
+    from sweep.run import run_sweep
+
+    best = None
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as d:
+            res = run_sweep(sp, Path(d) / "s", ex, progress=False)
+        if best is None or res.seconds < best.seconds:
+            best = res
+    return best
+
+
+def noop_overhead(client, n: int = 400) -> float:
+    """Per-task overhead [s] of Dask itself: n no-op tasks on the cluster."""
+    client.gather(client.map(lambda i: i, range(20), pure=False))
+    t0 = time.perf_counter()
+    client.gather(client.map(lambda i: i, range(n), pure=False))
+    return (time.perf_counter() - t0) / n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=2048, help="design points per sweep")
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    import numba
+
+    from sweep.run import make_executor
+
+    print(
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"load average {os.getloadavg()[0]:.1f}; numba {numba.__version__}"
+    )
+    kinds = {"placements": spec(args.n, args.seed, False), "points": spec(args.n, args.seed, True)}
+    warm = {k: spec(16, args.seed + 1, k == "points") for k in kinds}
+    rates: dict[tuple[str, str], float] = {}
+    over = {}
+    for label, sched, workers in (
+        ("synchronous", "synchronous", None),
+        ("1 worker", None, 1),
+        ("2 workers", None, 2),
+    ):
+        with make_executor(sched, workers) as ex:
+            for k in kinds:
+                timed(ex, warm[k], 1)  # scatter the layers, build the indexes, load numba
+            for k, sp in kinds.items():
+                res = timed(ex, sp, args.repeat)
+                rates[label, k] = res.computed / res.seconds
+                st = res.stats
+                if label != "synchronous":
+                    per_task = statistics.mean(st.task_seconds)
+                    own = st.point_seconds / st.tasks
+                    over[label, k] = (st.tasks, res.computed / st.tasks, per_task, own)
+            if label == "2 workers":
+                dask_noop = noop_overhead(ex.client)
+    print(
+        f"\n{args.n} random placements of the serial arm, paper's scene (δ = 5 mm), best of "
+        f"{args.repeat}"
+    )
+    print(f"{'':14} {'placements/s':>13} {'ratio':>6}   {'design points/s':>16} {'ratio':>6}")
+    for label in ("synchronous", "1 worker", "2 workers"):
+        rp, rd = rates[label, "placements"], rates[label, "points"]
+        print(
+            f"{label:14} {rp:13.1f} {rp / rates['synchronous', 'placements']:6.2f}   "
+            f"{rd:16.1f} {rd / rates['synchronous', 'points']:6.2f}"
+        )
+    for k in kinds:
+        eff = rates["2 workers", k] / (2 * rates["1 worker", k])
+        print(f"parallel efficiency ({k}): rate(2 workers) / (2 · rate(1 worker)) = {eff:.0%}")
+    print(f"\nDask per-task overhead (no-op tasks, 2 workers): {dask_noop * 1e3:.2f} ms")
+    for (label, k), (n, ppt, per_task, own) in over.items():
+        print(
+            f"{label:10} {k:10}: {n:4d} tasks of {ppt:6.1f} points, {per_task * 1e3:7.1f} ms "
+            f"per task (round trip), points' own time {own * 1e3:7.1f} ms: overhead "
+            f"{(per_task - own) * 1e3:6.1f} ms per task"
+        )
+
+
+if __name__ == "__main__":
+    main()
