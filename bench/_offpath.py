@@ -1,9 +1,10 @@
-"""Import first in every bench script: bench/coverings.py, bench/viewer.py and bench/sweep.py are named
-like the packages they measure, so the script's own folder (sys.path[0]) would shadow
-``import coverings`` / ``import viewer`` / ``import sweep`` (numba's cache also re-imports them by name).
-The real packages are imported with the folder off sys.path, which binds the names in
-sys.modules; the folder then goes back (at the end), so that spawned worker processes,
-which inherit sys.path and re-run the script, find this module again."""
+"""Import first in every bench script: bench/coverings.py, bench/viewer.py and
+bench/sweep.py are named like the packages they measure, so the script's own folder
+(sys.path[0]) would shadow ``import coverings`` / ``import viewer`` / ``import sweep``
+(numba's cache also re-imports them by name). The real packages are imported with the
+folder off sys.path, which binds the names in sys.modules; the folder then goes back (at
+the end), so that spawned worker processes, which inherit sys.path and re-run the script,
+find this module again."""
 
 import importlib
 import os
