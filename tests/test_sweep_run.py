@@ -287,3 +287,20 @@ def _toml(d, prefix=""):
         )
         out += f"[{name}]\n" + _toml(v, name)
     return out
+
+
+def test_cli_bad_input_exit_code_2(tmp_path, capsys):
+    from viewer.cli import main
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[parameters."placement.x_mm"]\nmin = 5\nmax = 1\nsteps = 2\n'
+                   "[outputs]\nshared_reach = 'swept'\n")  # fmt: skip
+    assert main(["sweep", str(bad), "--scheduler", "synchronous"]) == 2
+    assert "min = 5 mm must be < max = 1 mm" in capsys.readouterr().err
+    good = tmp_path / "good.toml"
+    good.write_text(_toml(SPEC))
+    assert main(["sweep", str(good), "--workers", "0", "--out", str(tmp_path / "s")]) == 2
+    assert "--workers" in capsys.readouterr().err
+    args = ["optimize", "placement", "--x-range-mm", "0", "100", "30", "--scheduler", "synchronous"]
+    assert main(args) == 2
+    assert "whole multiple" in capsys.readouterr().err
