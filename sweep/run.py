@@ -256,7 +256,10 @@ def evaluate_points(
             fut = pending.pop(0)
         group, batch, t_sub, attempt = meta.pop(id(fut))
         if fut.status != "finished":
-            exc = fut.exception()
+            try:
+                exc = fut.exception()
+            except BaseException as e:  # noqa: BLE001 - a cancelled future raises here
+                exc = e
             if attempt >= MAX_ATTEMPTS:
                 raise RuntimeError(
                     f"a task of {len(batch)} points failed {attempt} times: {exc!r}"

@@ -457,7 +457,14 @@ def spec_from_dict(
             raise SpecError(f"outputs.trajectories: two files named {label!r}")
         if path.suffix.lower() not in (".toml", ".csv"):
             raise SpecError(f"outputs.trajectories: {s!r} must be a .toml or .csv trajectory file")
-        traj.append(TrajectoryInput(label, str(path), _read_text(path, "outputs.trajectories")))
+        tr = TrajectoryInput(label, str(path), _read_text(path, "outputs.trajectories"))
+        from .tasks import placed_trajectory
+
+        try:  # readable, and valid for the scene as it is
+            placed_trajectory(tr.text, tr.source, base)
+        except (ConfigError, tomllib.TOMLDecodeError) as exc:
+            raise SpecError(f"outputs.trajectories: {s}: {exc}") from exc
+        traj.append(tr)
     placement = None
     if "placement" in o.data:
         pt = _T("outputs.placement", o.data.pop("placement"))

@@ -22,7 +22,7 @@ from kinematics.params import DEG, MM
 from kinematics.serial import serial_frame_pose
 from sweep.design import design_points
 from sweep.run import make_executor, run_sweep
-from sweep.spec import SpecError, spec_from_dict
+from sweep.spec import SpecError, scene_at, spec_from_dict
 from sweep.store import ResultStore, StoreError, read_table
 from sweep.tasks import VOLATILE
 
@@ -304,3 +304,36 @@ def test_cli_bad_input_exit_code_2(tmp_path, capsys):
     args = ["optimize", "placement", "--x-range-mm", "0", "100", "30", "--scheduler", "synchronous"]
     assert main(args) == 2
     assert "whole multiple" in capsys.readouterr().err
+
+
+def test_trajectory_outputs_follow_the_placement(tmp_path):
+    from kinematics.trajectory_check import check_trajectory
+    from sweep.tasks import placed_trajectory
+
+    traj = ASSETS / "trajectories" / "free_motion.toml"
+    sp = spec_from_dict({
+        "scene": SPEC["scene"],
+        "parameters": {"placement.x_mm": {"values": [-100, -350]}},
+        "outputs": {"trajectories": [str(traj)]},
+    })  # fmt: skip
+    with make_executor("synchronous") as ex:
+        run_sweep(sp, tmp_path / "s", ex, progress=False)
+    got = read_table(tmp_path / "s").to_pylist()
+    scene = load_scene()
+    for r in got:
+        sc = scene_at(sp, {"placement.x_mm": r["placement.x_mm"]})
+        t = placed_trajectory(traj.read_text(), str(traj), sc)
+        assert (t.q[:, 7] == r["placement.x_mm"] * MM).all()  # moved with the placement
+        rep = check_trajectory(sc, t)
+        assert r["trajectory.free_motion.collides"] == bool(rep.collisions)
+        assert r["trajectory.free_motion.min_clearance_mm"] == pytest.approx(rep.min_clearance / MM)
+        assert r["trajectory.free_motion.proven_free"] == rep.proven_free
+    assert scene.pose.x_s == -100 * MM and got[0]["trajectory.free_motion.collides"] is False
+    bad = tmp_path / "bad.toml"
+    bad.write_text(traj.read_text().replace("z_mm = 480", "z_mm = 4800"))
+    with pytest.raises(SpecError, match="outputs.trajectories"):
+        spec_from_dict({**sp_dict(traj), "outputs": {"trajectories": [str(bad)]}})
+
+
+def sp_dict(traj):
+    return {"scene": SPEC["scene"], "parameters": {"placement.x_mm": {"values": [-100]}}}
