@@ -61,7 +61,7 @@ class ResultStore:
                     f"{program_version()!r}; its results may differ: use another store"
                 )
         else:
-            self.parts.mkdir(parents=True, exist_ok=True)
+            self.path.mkdir(parents=True, exist_ok=True)
             meta = {
                 "schema": SCHEMA,
                 "schema_version": SCHEMA_VERSION,
@@ -79,6 +79,7 @@ class ResultStore:
             tmp = meta_path.with_suffix(".json.tmp")
             tmp.write_text(json.dumps(meta, indent=1, ensure_ascii=False), encoding="utf-8")
             os.replace(tmp, meta_path)
+        self.parts.mkdir(parents=True, exist_ok=True)
         self.meta = meta
 
     def _files(self) -> list[Path]:
