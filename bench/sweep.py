@@ -9,9 +9,9 @@ Shows:
     placement, two moved workspaces, two intersections);
   * for each: synchronous (one process), LocalCluster of 1 worker, of 2 workers (one
     thread each); the rate, the ratio to synchronous, the efficiency rate₂ / (2·rate₁);
-  * Dask's own per-task overhead (no-op tasks on the 2-worker cluster) and the sweep's
-    measured overhead per task (task wall time − the points' own time), against the
-    tasks' mean duration.
+  * Dask's own per-task overhead (no-op tasks on the 2-worker cluster) and, per task of
+    the sweeps, the time in the worker, the set-up in the task outside the points, and
+    the workers' time outside tasks (workers × wall time − task time).
 Workers are warmed up first (layers scattered, checker indexes built, Numba loaded), so
 the rates are steady-state. Nothing is asserted; best of ``--repeat`` runs.
 
@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -107,9 +106,11 @@ def main() -> None:
                 rates[label, k] = res.computed / res.seconds
                 st = res.stats
                 if label != "synchronous":
-                    per_task = statistics.mean(st.task_seconds)
-                    own = st.point_seconds / st.tasks
-                    over[label, k] = (st.tasks, res.computed / st.tasks, per_task, own)
+                    n_t = st.tasks
+                    task = sum(st.task_seconds) / n_t
+                    in_task = (sum(st.task_seconds) - st.point_seconds - st.build_seconds) / n_t
+                    idle = (ex.n_workers * st.wall_seconds - sum(st.task_seconds)) / n_t
+                    over[label, k] = (n_t, res.computed / n_t, task, in_task, idle)
             if label == "2 workers":
                 dask_noop = noop_overhead(ex.client)
     print(
@@ -127,11 +128,15 @@ def main() -> None:
         eff = rates["2 workers", k] / (2 * rates["1 worker", k])
         print(f"parallel efficiency ({k}): rate(2 workers) / (2 · rate(1 worker)) = {eff:.0%}")
     print(f"\nDask per-task overhead (no-op tasks, 2 workers): {dask_noop * 1e3:.2f} ms")
-    for (label, k), (n, ppt, per_task, own) in over.items():
+    print(
+        "per task: its time in the worker; in the task but not in a point (batch set-up);"
+        " worker time outside tasks (Dask: scheduling, transfers, waiting), per task"
+    )
+    for (label, k), (n, ppt, task, in_task, idle) in over.items():
         print(
-            f"{label:10} {k:10}: {n:4d} tasks of {ppt:6.1f} points, {per_task * 1e3:7.1f} ms "
-            f"per task (round trip), points' own time {own * 1e3:7.1f} ms: overhead "
-            f"{(per_task - own) * 1e3:6.1f} ms per task"
+            f"{label:10} {k:10}: {n:4d} tasks of {ppt:6.1f} points, {task * 1e3:7.1f} ms "
+            f"per task; set-up {in_task * 1e3:6.2f} ms; outside tasks {idle * 1e3:7.1f} ms "
+            f"({idle / task:.0%} of a task)"
         )
 
 

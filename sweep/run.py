@@ -187,8 +187,10 @@ class RunStats:
     points: int = 0
     tasks: int = 0
     resubmitted: int = 0
-    task_seconds: list[float] = field(default_factory=list)  # wall time of each task [s]
+    task_seconds: list[float] = field(default_factory=list)  # each task's time in its worker
+    build_seconds: float = 0.0  # of which building coverings / checkers [s]
     point_seconds: float = 0.0  # sum of the points' own times [s]
+    wall_seconds: float = 0.0  # from the first submission to the last result [s]
 
 
 def evaluate_points(
@@ -205,6 +207,7 @@ def evaluate_points(
     stats = stats or RunStats()
     if not points:
         return stats
+    t_start = time.perf_counter()
     client = ex.client
     tri_names, ser_names = layer_needs(spec)
     shared_plan, groups = plan_points(spec, points)
@@ -228,7 +231,7 @@ def evaluate_points(
         fut = client.submit(
             run_batch, spec, batch, {k: shared[k] for k in group}, ex.numba_threads, pure=False
         )
-        meta[id(fut)] = (group, batch, time.perf_counter(), 1)
+        meta[id(fut)] = (group, batch, 1)
         return fut
 
     meta: dict[int, tuple] = {}
@@ -254,7 +257,7 @@ def evaluate_points(
             pending.remove(fut)
         else:
             fut = pending.pop(0)
-        group, batch, t_sub, attempt = meta.pop(id(fut))
+        group, batch, attempt = meta.pop(id(fut))
         if fut.status != "finished":
             try:
                 exc = fut.exception()
@@ -269,16 +272,18 @@ def evaluate_points(
                 if getattr(shared[k], "status", "finished") != "finished":
                     shared[k] = make_shared(k)
             new = submit(group, batch)
-            meta[id(new)] = (group, batch, time.perf_counter(), attempt + 1)
+            meta[id(new)] = (group, batch, attempt + 1)
             stats.resubmitted += 1
             pending.append(new)
             if ac is not None:
                 ac.add(new)
             continue
-        rows = fut.result()
+        out = fut.result()
+        rows = out["rows"]
         stats.tasks += 1
         stats.points += len(rows)
-        stats.task_seconds.append(time.perf_counter() - t_sub)
+        stats.task_seconds.append(out["seconds"])
+        stats.build_seconds += out["build_seconds"]
         stats.point_seconds += sum(r["seconds"] for r in rows)
         on_rows(rows)
         todo = rest.pop(group, None)
@@ -291,6 +296,7 @@ def evaluate_points(
                 pending.append(new)
                 if ac is not None:
                     ac.add(new)
+    stats.wall_seconds += time.perf_counter() - t_start
     return stats
 
 

@@ -396,18 +396,22 @@ def placed_trajectory(text: str, source: str, scene: Scene):
 
 def run_batch(
     spec: SweepSpec, points: list[Point], shared: dict[str, dict], numba_threads: int | None = 1
-) -> list[dict]:
-    """One task: the result rows of ``points`` (in order). ``shared`` maps resource keys
-    (:func:`resource_keys`) to coverings built once for the whole sweep; others are built
-    here. ``numba_threads``: threads of Numba's parallel kernels in this task (1 under a
-    cluster of one single-threaded worker per core; None: leave as is)."""
+) -> dict[str, Any]:
+    """One task: {"rows": the result rows of ``points`` (in order), "seconds": the task's
+    time in the worker, "build_seconds": of that, building coverings and checkers}.
+    ``shared`` maps resource keys (:func:`resource_keys`) to coverings built once for the
+    whole sweep; others are built here. ``numba_threads``: threads of Numba's parallel
+    kernels in this task (1 under a cluster of one single-threaded worker per core; None:
+    leave as is)."""
+    t0 = time.perf_counter()
     if numba_threads is not None:
         import numba
 
         top = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
         numba.set_num_threads(max(1, min(numba_threads, top)))
     ev = _Evaluator(spec, shared)
-    return [ev.evaluate(p) for p in points]
+    rows = [ev.evaluate(p) for p in points]
+    return {"rows": rows, "seconds": time.perf_counter() - t0, "build_seconds": ev.build_seconds}
 
 
 def plan_points(spec: SweepSpec, points: list[Point]) -> tuple[dict, dict[tuple, list[Point]]]:
