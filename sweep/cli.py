@@ -6,6 +6,8 @@ import argparse
 import json
 import math
 
+from viewer.cli import integer, number  # the checked option types of every command
+
 
 def _add_cluster_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
@@ -15,23 +17,23 @@ def _add_cluster_options(p: argparse.ArgumentParser) -> None:
         "process, serially); default: a LocalCluster",
     )
     p.add_argument(
-        "--workers", type=int, default=None, help="local worker processes (default: one per core)"
+        "--workers",
+        type=integer(1, 1024),
+        default=None,
+        help="local worker processes (default: one per core)",
     )
     p.add_argument(
         "--numba-threads",
-        type=int,
+        type=integer(1, 256),
         default=1,
         help="Numba threads per task on a cluster (default 1: one per worker)",
     )
 
 
 def _executor(args):
-    from kinematics.params import ConfigError
 
     from .run import make_executor
 
-    if args.numba_threads is not None and args.numba_threads < 1:
-        raise ConfigError(f"--numba-threads = {args.numba_threads}: must be an integer >= 1")
     return make_executor(args.scheduler, args.workers, args.numba_threads)
 
 
@@ -46,7 +48,7 @@ def _sweep(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--points-per-task",
-        type=int,
+        type=integer(1, 10**7),
         default=None,
         help="design points per Dask task (default: sized for >= 100 ms per task)",
     )
@@ -120,7 +122,7 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
     )
     q.add_argument(
         "--x-range-mm",
-        type=float,
+        type=number("mm", -1e4, 1e4),
         nargs=3,
         metavar=("MIN", "MAX", "STEP"),
         default=(-800.0, 400.0, 100.0),
@@ -128,7 +130,7 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
     )
     q.add_argument(
         "--y-range-mm",
-        type=float,
+        type=number("mm", -1e4, 1e4),
         nargs=3,
         metavar=("MIN", "MAX", "STEP"),
         default=(-800.0, 400.0, 100.0),
@@ -136,7 +138,7 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
     )
     q.add_argument(
         "--lambda-range-deg",
-        type=float,
+        type=number("deg", -3600, 3600),
         nargs=3,
         metavar=("MIN", "MAX", "STEP"),
         default=(0.0, 345.0, 15.0),
@@ -144,13 +146,13 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
     )
     q.add_argument(
         "--final-step-mm",
-        type=float,
+        type=number("mm", 0, 1e4, lo_open=True),
         default=25.0,
         help="refinement lattice step of x_s, y_s [mm] (default 25)",
     )
     q.add_argument(
         "--final-step-deg",
-        type=float,
+        type=number("deg", 0, 360, lo_open=True),
         default=3.75,
         help="refinement lattice step of λ [deg] (default 3.75)",
     )
@@ -182,7 +184,7 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
     )
     q.add_argument(
         "--work-zone-mm",
-        type=float,
+        type=number("mm", -1e4, 1e4),
         nargs=6,
         metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
         help="box in frame 0 both robots must reach (certain voxels)",
@@ -193,14 +195,16 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
         default="swept",
         help="tripod workspace for the shared reach: swept over φ or at the pose's φ",
     )
-    q.add_argument("--seeds", type=int, default=3, help="coarse points refined (default 3)")
+    q.add_argument(
+        "--seeds", type=integer(1, 1000), default=3, help="coarse points refined (default 3)"
+    )
     q.add_argument(
         "--radius",
-        type=int,
+        type=integer(0, 100),
         default=2,
         help="final exhaustive neighbourhood, in final steps (default 2)",
     )
-    q.add_argument("--top", type=int, default=3, help="placements printed (default 3)")
+    q.add_argument("--top", type=integer(1, 1000), default=3, help="placements printed (default 3)")
     q.add_argument(
         "--out",
         default=None,
