@@ -426,3 +426,28 @@ def test_only_collisions_are_red():
     assert others and not any(reddish(c) for c in others)
     for name in LAYERS:
         assert name in palette.LAYERS, f"no colours for layer {name}"
+
+
+def test_late_slider_callback_applies_the_newest_values_and_writes_no_slider(view):
+    """viser stores a browser's slider value, then runs the callback in a thread pool: a
+    burst's callbacks may run late and out of order. Any of them must apply the values
+    the sliders hold *now*, and never write a slider back (that overwrote newer input)."""
+    s = view.gui.sliders
+    sent = []
+    for h in s.values():  # record every value the server would send to the clients
+        h.on_update(lambda e: sent.append(e.target.label))
+    # two values arrive (stored by viser's event loop) before any callback has run
+    s["theta2"]._impl.value = 44.0
+    s["lam"]._impl.value = 123.0
+    before = {f: h.value for f, h in s.items()}
+    s["theta2"]._impl.update_cb[0](types.SimpleNamespace(client_id=None, target=s["theta2"]))
+    c = view.config
+    assert to_edge_units("theta2", c.theta2) == pytest.approx(44.0)
+    assert to_edge_units("lam", c.lam) == pytest.approx(123.0)
+    assert {f: h.value for f, h in s.items()} == before and not sent
+    assert view.last.config == c and "θ2 44°" in view.gui.readout.content
+    # the older callback of the same burst, running last, changes nothing
+    n = len(view._listeners)
+    assert view.follow_sliders() is None and len(view._listeners) == n
+    # untouched fields keep their exact SI value (not the slider's rounded one)
+    assert c.phi == view.home.phi and c.z == view.home.z

@@ -90,3 +90,104 @@ def test_browser_slider_turns_colliding_link_red(page, cell):
     # the screenshot button's path: server-side render of this client to PNG
     png = cell.screenshot(client=client, height=H, width=W)
     assert png.exists() and png.stat().st_size > 1000
+
+
+# ----------------------------------------------------------------------------- no desync
+
+BURST_SLIDERS = ("θ1 [°]", "θ2 [°]", "θ3 [°]", "λ [°]", "z [mm]")
+
+_READ_SLIDERS_JS = """labels => labels.map(text => {
+    const label = [...document.querySelectorAll('label')].find(l => l.textContent === text);
+    const root = document.getElementById(label.getAttribute('for'));
+    const thumb = root.querySelector('[role=slider]');
+    const box = root.parentElement.querySelector('input.mantine-NumberInput-input');
+    return [parseFloat(thumb.getAttribute('aria-valuenow')), parseFloat(box.value)];
+})"""
+
+
+def shown_sliders(page) -> dict[str, tuple[float, float]]:
+    """label -> (thumb value, number-box value) as the page displays them."""
+    vals = page.evaluate(_READ_SLIDERS_JS, list(BURST_SLIDERS))
+    return {lab: (a, b) for lab, (a, b) in zip(BURST_SLIDERS, vals)}
+
+
+def shown_readout(page) -> str:
+    return page.get_by_text("Checked pose:").inner_text(timeout=10_000)
+
+
+def test_input_bursts_from_two_clients_end_in_one_configuration(browser, cell):
+    """≥ 500 key presses over five sliders from two browsers (in turns, and both on the
+    same slider interleaved): afterwards both pages' thumbs and number boxes, the server's
+    sliders and configuration, each page's read-out and the red links agree."""
+    from kinematics.interference import check_detail
+    from kinematics.params import from_edge_units
+    from viewer.gui import pose_text
+
+    pages = []
+    for _ in range(2):
+        ctx = browser.new_context(viewport={"width": 800, "height": 700})
+        pages.append(ctx.new_page())
+    try:
+        for pg in pages:
+            pg.goto(cell.url)
+        wait_until(lambda: len(cell.server.get_clients()) == 2, 60, "two websocket clients")
+        thumbs = []
+        for pg in pages:
+            pg.wait_for_selector('canvas[data-engine^="three.js"]', timeout=60_000)
+            thumbs.append({lab: pg.locator(f"[id='{slider_uuid(pg, lab)}'] [role='slider']")
+                           for lab in BURST_SLIDERS})  # fmt: skip
+        rng = np.random.default_rng(7)
+        presses = 0
+
+        def burst(k: int, label: str, n: int) -> None:
+            nonlocal presses
+            thumbs[k][label].focus()
+            for key in rng.choice(["ArrowRight", "ArrowLeft"], size=n, p=[0.6, 0.4]):
+                pages[k].keyboard.press(str(key))
+                presses += 1
+
+        for r in range(6):  # in turns: client A on one slider, then B on another
+            for k in (0, 1):
+                burst(k, BURST_SLIDERS[(2 * r + k) % len(BURST_SLIDERS)], 25)
+        for label in ("θ2 [°]", "λ [°]"):  # both clients on the same slider, interleaved
+            for t in thumbs:
+                t[label].focus()
+            for key in rng.choice(["ArrowRight", "ArrowLeft"], size=60, p=[0.6, 0.4]):
+                for pg in pages:
+                    pg.keyboard.press(str(key))
+                    presses += 1
+        assert presses >= 500
+
+        server = {lab: cell.gui.sliders[f] for lab, f in zip(
+            BURST_SLIDERS, ("theta1", "theta2", "theta3", "lam", "z"))}  # fmt: skip
+        state = {}
+
+        def settled() -> bool:
+            state["pages"] = [shown_sliders(pg) for pg in pages]
+            state["server"] = {lab: float(s.value) for lab, s in server.items()}
+            return all(v == (state["server"][lab],) * 2 for shown in state["pages"]
+                       for lab, v in shown.items())  # fmt: skip
+
+        try:
+            wait_until(settled, 30, "all displayed sliders to equal the server's")
+        except AssertionError:
+            raise AssertionError(f"desync after {presses} presses: {state}") from None
+        cfg = cell.config
+        for s in server.values():
+            f = next(f for f, h in cell.gui.sliders.items() if h is s)
+            assert getattr(cfg, f) == pytest.approx(from_edge_units(f, float(s.value)), abs=1e-12)
+        # the read-out (server text and what each page shows) is for that configuration
+        wait_until(lambda: cell.last.config == cfg, 10, "the last update")
+        expected = f"Checked pose: {pose_text(cfg)}"
+        assert expected in cell.gui.readout.content
+        for pg in pages:
+            wait_until(lambda pg=pg: shown_readout(pg) == expected, 15, "the page's read-out")
+        rep = check_detail(cell.model, cfg.as_array())[0]
+        red = {cell.model.body_names[b] for p in rep.colliding for b in rep.pairs[p]}
+        assert set(cell.last.red) == red
+        for name, parts in cell.bodies.items():
+            is_red = any(tuple(p.handle.color) == (230, 25, 25) for p in parts)
+            assert is_red == (name in red), name
+    finally:
+        for pg in pages:
+            pg.context.close()

@@ -192,13 +192,29 @@ class CellView:
 
     def set_pose(self, config: Configuration | None = None, /, **fields: float) -> ViewSummary:
         """Move to ``config`` (default: the current one) with ``fields`` replaced (SI),
-        sync the sliders and update."""
-        with self._lock:
+        sync the sliders and update (one atomic message batch: clients never see the
+        sliders of one pose with the links of another)."""
+        with self._lock, self.server.atomic():
             cfg = config if config is not None else self.config
             if fields:
                 cfg = cfg.replace(**fields)
             self.config = cfg
             self.gui.sync(cfg)
+            return self.update()
+
+    def follow_sliders(self) -> ViewSummary | None:
+        """Move to the pose the GUI sliders show (what a slider callback calls).
+
+        The sliders are read under the view's lock, *inside* the update: a burst of
+        browser input whose callbacks run late or out of order in viser's thread pool
+        always ends with the newest slider values applied. Nothing is written back to the
+        sliders (that would overwrite values the browser sent in the meantime). Returns
+        None when the sliders already show the current pose (a stale callback)."""
+        with self._lock:
+            cfg = self.gui.slider_config(self.config)
+            if cfg == self.config and self.last is not None:
+                return None
+            self.config = cfg
             return self.update()
 
     def set_named_pose(self, name: str | int) -> ViewSummary:
@@ -226,8 +242,11 @@ class CellView:
         self.layers.attach(layer, visible=visible)
 
     def update(self) -> ViewSummary:
-        """Interference, limits and link poses of the current configuration -> scene."""
-        with self._lock:
+        """Interference, limits and link poses of the current configuration -> scene.
+
+        Poses, colours and every listener's GUI text go out as one atomic batch (one
+        wake-up of viser's event loop; a client never shows half an update)."""
+        with self._lock, self.server.atomic():
             t0 = time.perf_counter()
             q = self.config.as_array()[None, :]
             # one pose: a single thread (waking numba's pool costs more than the work and
@@ -240,13 +259,12 @@ class CellView:
                 seg = link_segments(self.model, q)[0]
             finally:
                 numba.set_num_threads(threads)
-            with self.server.atomic():
-                self._pose_frames()
-                self._pose_links(seg)
-                red = self._colour(rep.colliding, int(lim.flags[0]))
-                imin = rep.min_index
-                if np.isfinite(rep.closest[imin]).all():
-                    self._mark_clearance(rep.closest[imin])
+            self._pose_frames()
+            self._pose_links(seg)
+            red = self._colour(rep.colliding, int(lim.flags[0]))
+            imin = rep.min_index
+            if np.isfinite(rep.closest[imin]).all():
+                self._mark_clearance(rep.closest[imin])
             notes = tuple(lim.explain(0, self.scene.tripod))
             if not np.isfinite(seg).all():
                 c = self.config

@@ -1,14 +1,22 @@
 """The GUI panel of :class:`viewer.cell_view.CellView`: one folder per robot with sliders in
 mm / degrees, named poses, the interference read-out, layers, exports.
 
-Every control calls the same public API a script uses (``set_pose``, ``set_named_pose``,
-``reset``, ``export_*``); after each update the view calls :meth:`CellGui.show`.
+Every control calls the same public API a script uses (``follow_sliders``, ``set_pose``,
+``set_named_pose``, ``reset``, ``export_*``); after each update the view calls
+:meth:`CellGui.show`.
+
+No desync: a slider callback reads *all* sliders under the view's lock and writes none of
+them back (:meth:`CellView.follow_sliders`); the Python API (``set_pose``) writes the
+sliders and updates in one atomic batch; after a pause in browser input every slider is
+re-sent to every client (:meth:`CellGui._request_settle`). So after any burst each
+client's sliders, the read-out ("Checked pose: …") and the red links show one pose.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 from typing import TYPE_CHECKING
 
 import viser
@@ -34,6 +42,7 @@ SYMBOLS = {
 UNIT_SIGN = {"mm": "mm", "deg": "°"}
 STEP = {"mm": 1.0, "deg": 0.5}
 SCENE_POSE = "(start pose)"
+SETTLE_S = 0.3  # [s] of quiet after browser input before sliders are re-sent to all
 
 
 def slider_label(field: str) -> str:
@@ -44,6 +53,16 @@ def slider_label(field: str) -> str:
 def edge_value(field: str, si: float) -> float:
     """SI -> mm / deg for a slider, rounded to 1e-6 (30.000000000000004° shows as 30)."""
     return round(to_edge_units(field, si), 6)
+
+
+def pose_text(cfg: Configuration) -> str:
+    """'z 500 mm, ψ 0°, …' — the pose the interference read-out was computed for, in the
+    sliders' units and rounding (a user can compare it with the sliders)."""
+    return ", ".join(
+        f"{SYMBOLS[f]} {edge_value(f, getattr(cfg, f)):g}"
+        f"{' mm' if Q_UNITS[Q_FIELDS.index(f)] == 'mm' else '°'}"
+        for f in Q_FIELDS
+    )
 
 
 def slider_ranges(view: CellView) -> dict[str, tuple[float, float]]:
@@ -65,6 +84,17 @@ def slider_ranges(view: CellView) -> dict[str, tuple[float, float]]:
     return r
 
 
+def resend_value(handle) -> None:
+    """Send a GUI input's current value to every client, even if unchanged (viser's
+    setter skips unchanged values; this queues the same message it would send)."""
+    from viser._messages import GuiUpdateMessage  # viser 1.1: no public "force" API
+
+    impl = handle._impl
+    impl.gui_api._websock_interface.queue_message(
+        GuiUpdateMessage(impl.uuid, {"value": impl.value})
+    )
+
+
 class CellGui:
     """Handles of every control (for tests and extensions).
 
@@ -81,6 +111,9 @@ class CellGui:
         self.view = view
         gui = view.server.gui
         self._guard = threading.local()
+        self._settle_lock = threading.Lock()
+        self._settle_timer: threading.Timer | None = None
+        self._last_input = 0.0
         self.sliders: dict[str, viser.GuiSliderHandle[float]] = {}
         self.folders: dict[str, viser.GuiFolderHandle] = {}
         ranges = slider_ranges(view)
@@ -139,9 +172,54 @@ class CellGui:
         def cb(event) -> None:
             if self._syncing:
                 return
-            self.view.set_pose(**{f: from_edge_units(f, float(event.target.value))})
+            # all sliders, read when the view is free: a late callback of a burst applies
+            # the newest values, not the one its event carried (see follow_sliders)
+            self.view.follow_sliders()
+            if event.client_id is not None:
+                self._request_settle()
 
         return cb
+
+    def _request_settle(self) -> None:
+        """Re-send every slider's value to every client once browser input has paused for
+        :data:`SETTLE_S` (one timer at a time, re-armed while input continues).
+
+        viser forwards a client's slider value to the *other* clients; when two clients
+        move the same slider at once, the two forwards cross and each client can end on
+        the other's older value, while the server holds the newest. The re-send ends every
+        burst with all clients showing the server's sliders."""
+        with self._settle_lock:
+            self._last_input = time.monotonic()
+            if self._settle_timer is None:
+                self._arm_settle(SETTLE_S)
+
+    def _arm_settle(self, delay: float) -> None:
+        t = threading.Timer(delay, self._settle)
+        t.daemon = True
+        self._settle_timer = t
+        t.start()
+
+    def _settle(self) -> None:
+        with self._settle_lock:
+            wait = self._last_input + SETTLE_S - time.monotonic()
+            if wait > 0:
+                self._arm_settle(wait)
+                return
+            self._settle_timer = None
+        with self.view._lock, self.view.server.atomic():
+            for s in (*self.sliders.values(), self.poses):
+                resend_value(s)
+
+    def slider_config(self, cfg: Configuration) -> Configuration:
+        """``cfg`` with every field whose slider shows another value replaced by it (SI).
+
+        Fields whose slider shows ``cfg``'s own rounded value keep their exact value."""
+        new = {}
+        for f, s in self.sliders.items():
+            v = float(s.value)
+            if v != edge_value(f, getattr(cfg, f)):
+                new[f] = from_edge_units(f, v)
+        return cfg.replace(**new) if new else cfg
 
     def _on_reset(self, _event) -> None:
         self.view.reset()
@@ -211,4 +289,7 @@ class CellGui:
         self.status.content = "\n".join(lines)
         legs = ", ".join(f"{v / MM:.1f}" for v in s.legs)
         tp = ", ".join(f"{v / MM:.1f}" for v in s.tool_point)
-        self.readout.content = f"Legs l1, l2, l3: {legs} mm\n\nO' (frame 0): ({tp}) mm"
+        self.readout.content = (
+            f"Legs l1, l2, l3: {legs} mm\n\nO' (frame 0): ({tp}) mm\n\n"
+            f"Checked pose: {pose_text(s.config)}"
+        )
