@@ -451,3 +451,30 @@ def test_late_slider_callback_applies_the_newest_values_and_writes_no_slider(vie
     assert view.follow_sliders() is None and len(view._listeners) == n
     # untouched fields keep their exact SI value (not the slider's rounded one)
     assert c.phi == view.home.phi and c.z == view.home.z
+
+
+def test_named_pose_re_picked_after_a_slider_move_and_custom(view, scene):
+    """The dropdown says "(custom)" once a slider leaves a named pose, so picking the
+    same pose again is a change and re-applies it; back on the pose's values it names it."""
+    from viewer.gui import CUSTOM
+
+    name = scene.poses[0].name
+    view.gui.poses.value = name
+    assert view.config == scene.poses[0].config and view.gui.poses.value == name
+    view.gui.sliders["theta2"].value += 1.0
+    assert view.gui.poses.value == CUSTOM and view.config != scene.poses[0].config
+    view.gui.poses.value = name  # the same pose again
+    assert view.config == scene.poses[0].config and view.gui.poses.value == name
+    assert view.gui.sliders["theta2"].value == pytest.approx(
+        to_edge_units("theta2", scene.poses[0].config.theta2)
+    )
+    # back onto the pose by a slider: named again (compared in the sliders' rounding)
+    view.gui.sliders["lam"].value += 0.5
+    assert view.gui.poses.value == CUSTOM
+    view.gui.sliders["lam"].value -= 0.5
+    assert view.gui.poses.value == name
+    # choosing "(custom)" by hand goes nowhere and shows the real name again
+    view.gui.poses.value = CUSTOM
+    assert view.gui.poses.value == name and view.config == scene.poses[0].config
+    view.reset()
+    assert view.gui.poses.value == view.gui.pose_name(view.home)

@@ -191,3 +191,38 @@ def test_input_bursts_from_two_clients_end_in_one_configuration(browser, cell):
     finally:
         for pg in pages:
             pg.context.close()
+
+
+# ----------------------------------------------------------------------------- named poses
+
+
+def pick_pose(page, name: str) -> None:
+    """Choose ``name`` in the "Named pose" dropdown (Mantine Select) with the mouse."""
+    page.locator(f"[id='{slider_uuid(page, 'Named pose')}']").click()
+    page.get_by_role("option", name=name, exact=True).click()
+
+
+def test_re_picking_a_named_pose_in_the_browser_re_applies_it(page, cell):
+    """Fig. 12a picked, a slider moved (the dropdown shows "(custom)"), Fig. 12a picked
+    again: the server is back on the pose and the page's sliders show it."""
+    from viewer.gui import CUSTOM
+
+    target = cell.scene.poses[0]
+    open_page(page, cell)
+    pick_pose(page, target.name)
+    wait_until(lambda: cell.config == target.config, 15, "the first pick")
+    thumb = page.locator(f"[id='{slider_uuid(page, 'θ3 [°]')}'] [role='slider']")
+    thumb.focus()
+    for _ in range(4):
+        thumb.press("ArrowRight")
+    wait_until(lambda: cell.config.theta3 > target.config.theta3 + np.radians(1.9), 15,
+               "the slider move")  # fmt: skip
+    dropdown = page.locator(f"[id='{slider_uuid(page, 'Named pose')}']")
+    wait_until(lambda: dropdown.input_value() == CUSTOM, 15, "the dropdown to say (custom)")
+    pick_pose(page, target.name)
+    wait_until(lambda: cell.config == target.config, 15, "the pose re-applied")
+    want = float(np.degrees(target.config.theta3))
+    wait_until(lambda: float(thumb.get_attribute("aria-valuenow")) == pytest.approx(want), 15,
+               "the page's θ3 slider back on the pose")  # fmt: skip
+    assert dropdown.input_value() == target.name
+    assert cell.last.collides and {"leg3", "serial1"} <= set(cell.last.red)

@@ -42,6 +42,7 @@ SYMBOLS = {
 UNIT_SIGN = {"mm": "mm", "deg": "°"}
 STEP = {"mm": 1.0, "deg": 0.5}
 SCENE_POSE = "(start pose)"
+CUSTOM = "(custom)"  # the dropdown's entry once the sliders leave every named pose
 SETTLE_S = 0.3  # [s] of quiet after browser input before sliders are re-sent to all
 
 
@@ -122,7 +123,10 @@ class CellGui:
         self.folders["Poses"] = folder = gui.add_folder("Poses")
         with folder:
             self.poses = gui.add_dropdown(
-                "Named pose", [SCENE_POSE, *names], initial_value=SCENE_POSE
+                "Named pose",
+                [SCENE_POSE, *names, CUSTOM],
+                initial_value=SCENE_POSE,
+                hint="picking a pose again re-applies it; (custom): the sliders left it",
             )
             self.reset = gui.add_button("Reset pose", hint="back to the start pose")
         self.poses.on_update(self._on_pose_selected)
@@ -230,6 +234,9 @@ class CellGui:
         name = event.target.value
         if name == SCENE_POSE:
             self.view.reset()
+        elif name == CUSTOM:  # not a pose to go to: show what the sliders are at
+            with self.view._lock:
+                self._show_pose_name(self.view.config)
         else:
             self.view.set_named_pose(name)
 
@@ -263,16 +270,35 @@ class CellGui:
                 if v > s.max:
                     s.max = v
                 s.value = v  # type: ignore[misc]  # viser setter typing
-            match = next((p.name for p in self.view.scene.poses if p.config == cfg), None)
-            if match is None and cfg == self.view.home:
-                match = SCENE_POSE
-            if match is not None:
-                self.poses.value = match  # type: ignore[misc]
+        finally:
+            self._guard.on = False
+
+    def pose_name(self, cfg: Configuration) -> str:
+        """The dropdown entry for ``cfg``: a named pose it equals (in the sliders' units
+        and rounding), else :data:`SCENE_POSE` if it is the start pose, else
+        :data:`CUSTOM`."""
+
+        def same(other: Configuration) -> bool:
+            return all(
+                abs(edge_value(f, getattr(cfg, f)) - edge_value(f, getattr(other, f))) <= 1e-6
+                for f in Q_FIELDS
+            )
+
+        match = next((p.name for p in self.view.scene.poses if same(p.config)), None)
+        if match is None:
+            match = SCENE_POSE if same(self.view.home) else CUSTOM
+        return match
+
+    def _show_pose_name(self, cfg: Configuration) -> None:
+        self._guard.on = True
+        try:
+            self.poses.value = self.pose_name(cfg)  # type: ignore[misc]
         finally:
             self._guard.on = False
 
     def show(self, s: ViewSummary) -> None:
-        """Refresh the interference panel from an update's summary."""
+        """Refresh the pose dropdown and the interference panel from an update's summary."""
+        self._show_pose_name(s.config)
         lines = []
         if s.colliding:
             lines.append(f"**Collision: {len(s.colliding)} pair(s)**\n")
