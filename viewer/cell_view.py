@@ -55,7 +55,14 @@ from kinematics.serial import serial_frame_pose
 from kinematics.tripod import frame1_transform, tripod_points
 
 from . import export, meshes, palette
-from .poses import frame_from_points, transform, wxyz_from_matrix, wxyz_z_to
+from .poses import (
+    IDENTITY_WXYZ,
+    frame_from_points,
+    send_pose,
+    transform,
+    wxyz_from_matrix,
+    wxyz_z_to,
+)
 
 log = logging.getLogger(__name__)
 
@@ -165,7 +172,8 @@ class CellView:
         self._lock = threading.RLock()
         self._listeners: list[Callable[[ViewSummary], None]] = []
         self._frame_T = {f: np.eye(4) for f in FRAMES}
-        self._frames_sent = False
+        self._frame_key: dict[str, tuple[float, ...]] = {}  # fields each frame was posed for
+        self._clearance_sent = np.full((2, 3), np.nan)
         self._color_sent: dict[str, tuple[int, int, int]] = {}
         self.parts: dict[str, Part] = {}
         self.bodies: dict[str, list[Part]] = {}  # body name -> parts drawn for it
@@ -447,19 +455,22 @@ class CellView:
     # ------------------------------------------------------------------ per update
 
     def _pose_frames(self) -> None:
+        """Pose frame 1 (from φ) and the serial plane frame (x_s, y_s, λ); each only when
+        its own fields changed."""
         c, tp, ss = self.config, self.scene.tripod, self.scene.serial
-        for name, (rot, t) in (
-            ("frame1", frame1_transform(c.phi, tp.base_offset_x, tp.base_offset_y)),
-            ("serial", serial_frame_pose(ss, c.x_s, c.y_s, c.lam)),
+        for name, key, pose in (
+            ("frame1", (c.phi,), lambda: frame1_transform(c.phi, tp.base_offset_x,
+                                                          tp.base_offset_y)),
+            ("serial", (c.x_s, c.y_s, c.lam), lambda: serial_frame_pose(ss, c.x_s, c.y_s,
+                                                                        c.lam)),
         ):  # fmt: skip
-            wxyz = wxyz_from_matrix(rot)
-            T = transform(wxyz, t)
-            if np.array_equal(T, self._frame_T[name]) and self._frames_sent:
+            if self._frame_key.get(name) == key:
                 continue
-            self.frames[name].wxyz = wxyz
-            self.frames[name].position = t
-            self._frame_T[name] = T
-        self._frames_sent = True
+            rot, t = pose()
+            wxyz = wxyz_from_matrix(rot)
+            send_pose(self.frames[name], wxyz, t)
+            self._frame_T[name] = transform(wxyz, t)
+            self._frame_key[name] = key
 
     def _pose_links(self, seg: np.ndarray) -> None:
         """seg (13, 2, 3): capsule axes in frame 0 (link_segments). Sends only the poses
@@ -475,9 +486,7 @@ class CellView:
         stale = ~(np.abs(new - self._sent) <= 1e-12).all(axis=1)  # (NaN = never sent)
         changed = np.flatnonzero(stale & np.isfinite(new).all(axis=1))  # undefined: stay put
         for k in changed:
-            h = self._moving[k].handle
-            h.wxyz = new[k, :4]
-            h.position = new[k, 4:]
+            send_pose(self._moving[k].handle, new[k, :4], new[k, 4:])
         self._sent[changed] = new[changed]
 
     def _colour(self, colliding: list[int], flags: int) -> tuple[str, ...]:
@@ -502,15 +511,17 @@ class CellView:
 
     def _mark_clearance(self, closest: np.ndarray) -> None:
         """Marker from closest[0] to closest[1] (2, 3) [m]."""
+        if np.array_equal(closest, self._clearance_sent):
+            return
         a, b = closest
         d = b - a
         length = float(np.linalg.norm(d))
         line = self.clearance_line
-        line.position = a
-        line.wxyz = wxyz_z_to(d[None])[0] if length > 1e-9 else (1.0, 0.0, 0.0, 0.0)
+        send_pose(line, wxyz_z_to(d[None])[0] if length > 1e-9 else IDENTITY_WXYZ, a)
         line.scale = (1.0, 1.0, max(length, 1e-6))
         for end, p in zip(self.clearance_ends, closest):
             end.position = p
+        self._clearance_sent = closest.copy()
 
     # ------------------------------------------------------------------ export helpers
 

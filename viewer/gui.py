@@ -85,6 +85,13 @@ def slider_ranges(view: CellView) -> dict[str, tuple[float, float]]:
     return r
 
 
+def set_content(markdown, text: str) -> None:
+    """Set a markdown element's text unless it already shows it (viser parses markdown on
+    every assignment)."""
+    if markdown.content != text:
+        markdown.content = text
+
+
 def resend_value(handle) -> None:
     """Send a GUI input's current value to every client, even if unchanged (viser's
     setter skips unchanged values; this queues the same message it would send)."""
@@ -115,6 +122,7 @@ class CellGui:
         self._settle_lock = threading.Lock()
         self._settle_timer: threading.Timer | None = None
         self._last_input = 0.0
+        self._named_for: Configuration | None = None  # config the dropdown was set for
         self.sliders: dict[str, viser.GuiSliderHandle[float]] = {}
         self.folders: dict[str, viser.GuiFolderHandle] = {}
         ranges = slider_ranges(view)
@@ -236,6 +244,7 @@ class CellGui:
             self.view.reset()
         elif name == CUSTOM:  # not a pose to go to: show what the sliders are at
             with self.view._lock:
+                self._named_for = None
                 self._show_pose_name(self.view.config)
         else:
             self.view.set_named_pose(name)
@@ -290,6 +299,9 @@ class CellGui:
         return match
 
     def _show_pose_name(self, cfg: Configuration) -> None:
+        if cfg is self._named_for:
+            return
+        self._named_for = cfg
         self._guard.on = True
         try:
             self.poses.value = self.pose_name(cfg)  # type: ignore[misc]
@@ -312,10 +324,11 @@ class CellGui:
         else:
             lines.append("**Tripod cannot take this pose** (drawn anyway):\n")
             lines += [f"- {m}" for m in s.limit_messages]
-        self.status.content = "\n".join(lines)
+        set_content(self.status, "\n".join(lines))
         legs = ", ".join(f"{v / MM:.1f}" for v in s.legs)
         tp = ", ".join(f"{v / MM:.1f}" for v in s.tool_point)
-        self.readout.content = (
+        set_content(
+            self.readout,
             f"Legs l1, l2, l3: {legs} mm\n\nO' (frame 0): ({tp}) mm\n\n"
-            f"Checked pose: {pose_text(s.config)}"
+            f"Checked pose: {pose_text(s.config)}",
         )

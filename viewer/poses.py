@@ -83,3 +83,22 @@ def frame_from_points(origin, x_point, z_point) -> tuple[np.ndarray, np.ndarray]
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
     return wxyz_from_matrix(np.column_stack([x, y, z])), o
+
+
+def send_pose(handle, wxyz, position) -> None:
+    """Pose a viser scene node: (4,) wxyz, (3,) position (the handle's ``wxyz`` and
+    ``position`` read back the new values).
+
+    Same messages as assigning ``handle.wxyz`` and ``handle.position``, without viser's own
+    unchanged-test (two ``np.allclose`` per node, ~40 % of a slider callback): callers
+    send only the poses that changed."""
+    from viser import _messages  # viser 1.1 message classes (what the setters queue)
+
+    impl = handle._impl
+    w = tuple(float(v) for v in wxyz)
+    p = tuple(float(v) for v in position)
+    impl.wxyz[:] = w
+    impl.position[:] = p
+    queue = impl.api._queue_scene_message
+    queue(_messages.SetOrientationMessage(impl.name, w))
+    queue(_messages.SetPositionMessage(impl.name, p))
