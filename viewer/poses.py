@@ -95,8 +95,9 @@ def send_pose(handle, wxyz, position) -> None:
     from viser import _messages  # viser 1.1 message classes (what the setters queue)
 
     impl = handle._impl
-    w = tuple(float(v) for v in wxyz)
-    p = tuple(float(v) for v in position)
+    w0, w1, w2, w3 = (float(v) for v in wxyz)
+    p0, p1, p2 = (float(v) for v in position)
+    w, p = (w0, w1, w2, w3), (p0, p1, p2)
     impl.wxyz[:] = w
     impl.position[:] = p
     queue = impl.api._queue_scene_message
