@@ -40,6 +40,7 @@ from .voxels import VoxelSet
 log = logging.getLogger(__name__)
 
 VERDICTS = ("intersect", "possible", "safe")
+CLUSTER_VOXELS = 10  # edge of the blocks of serial points the map's branch and bound skips
 INTERSECT, POSSIBLE, SAFE = 0, 1, 2
 
 
@@ -209,6 +210,7 @@ class PlacementChecker:
         self.points = subcell_points(serial_area, subsample)
         self.subsample = subsample
         self.threshold = threshold(scene, self.delta, diagonal)
+        self._clusters: tuple[np.ndarray, ...] | None = None  # for map(), built on first use
 
     def serial_voxels(self, x_s: float, y_s: float, lam: float) -> VoxelSet:
         """The serial area in frame 0 for a placement (the set the distance is taken to)."""
@@ -253,11 +255,40 @@ class PlacementChecker:
 
     # ------------------------------------------------------------------ placement map
 
-    def map(self, xs, ys, lams, *, progress: Callable[[float, str], None] | None = None):
+    def clusters(self) -> tuple[np.ndarray, ...]:
+        """The serial sub-cell points grouped in blocks of :data:`CLUSTER_VOXELS`³ voxels:
+        (points sorted by block (n, 3) [m], block starts (k + 1,), block centres (k, 3)
+        [m], block radii (k,) [m] — every point of a block is within its radius of its
+        centre)."""
+        if self._clusters is None:
+            pts = self.points
+            key = np.floor(pts / (CLUSTER_VOXELS * self.delta)).astype(np.int64)
+            _, inv = np.unique(key, axis=0, return_inverse=True)
+            inv = inv.ravel()
+            order = np.argsort(inv, kind="stable")
+            pts = np.ascontiguousarray(pts[order])
+            counts = np.bincount(inv)
+            starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+            lo = np.minimum.reduceat(pts, starts[:-1], axis=0)
+            hi = np.maximum.reduceat(pts, starts[:-1], axis=0)
+            centres = np.ascontiguousarray(0.5 * (lo + hi))
+            cid = np.repeat(np.arange(len(counts)), counts)
+            r = np.linalg.norm(pts - centres[cid], axis=1)
+            radii = np.maximum.reduceat(r, starts[:-1]) * (1 + 1e-9) + 1e-12
+            self._clusters = (pts, starts, centres, radii)
+        return self._clusters
+
+    def map(self, xs, ys, lams, *, progress: Callable[[float, str], None] | None = None,
+            prune: bool = True):  # fmt: skip
         """Δ [m] for every placement of the grid xs × ys for each λ: (n_lam, n_x, n_y).
 
         Values beyond the indexed margin are reported as +inf (they are safe: Δ > margin ≥
         the threshold is checked at construction of the grid).
+
+        ``prune`` (default): branch and bound over blocks of the serial points
+        (:meth:`clusters`) — a block whose lower bound on the distance exceeds the best
+        found so far (or the margin) is not scanned; the result is the same as the full
+        scan (``prune=False``, every point of every placement), which the tests compare.
         """
         if self.index.margin < self.threshold:
             raise ValueError("index margin must exceed the safety threshold")
@@ -265,6 +296,7 @@ class PlacementChecker:
         ys = np.asarray(ys, dtype=np.float64)
         lams = np.asarray(lams, dtype=np.float64)
         out = np.empty((len(lams), len(xs), len(ys)))
+        margin2 = (self.index.margin / self.delta) ** 2
         for a, lam in enumerate(lams):
             rots = []
             trans = []
@@ -273,16 +305,21 @@ class PlacementChecker:
                     r, t = serial_pose(self.scene, float(x), float(y), float(lam))
                     rots.append(r)
                     trans.append(t)
-            res = _map_kernel(
-                self.points, np.array(rots), np.array(trans), 1.0 / self.delta,
-                self.index.edt, self.index.origin,
-            )  # fmt: skip
+            R, T = np.ascontiguousarray(rots), np.ascontiguousarray(trans)
+            if prune:
+                pts, starts, centres, radii = self.clusters()
+                lo, hi = self.index.voxels.index_bounds()
+                res = _map_kernel_pruned(
+                    pts, starts, centres, radii, R, T, 1.0 / self.delta, self.index.edt,
+                    self.index.origin, lo.astype(np.float64), hi.astype(np.float64), margin2,
+                )  # fmt: skip
+            else:
+                res = _map_kernel(self.points, R, T, 1.0 / self.delta, self.index.edt,
+                                  self.index.origin)  # fmt: skip
             out[a] = res.reshape(len(xs), len(ys))
             if progress is not None:
                 progress((a + 1) / len(lams), f"λ = {math.degrees(lam):.0f}°")
-        d = self.delta
-        margin2 = (self.index.margin / d) ** 2
-        return np.where(out <= margin2, np.sqrt(out) * d, np.inf)
+        return np.where(out <= margin2, np.sqrt(out) * self.delta, np.inf)
 
 
 @njit(cache=True, parallel=True)
@@ -290,6 +327,56 @@ def _map_kernel(pts, rots, trans, inv_d, edt, origin):
     out = np.empty(rots.shape[0])
     for p in prange(rots.shape[0]):
         best, _, _, _ = _min_lookup(pts, rots[p], trans[p], inv_d, edt, origin)
+        out[p] = best
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _map_kernel_pruned(pts, starts, centres, radii, rots, trans, inv_d, edt, origin, lo, hi,
+                       limit):  # fmt: skip
+    """min d² [voxels²] per placement like :func:`_map_kernel`, exact for every value ≤
+    ``limit`` (larger values only need to stay larger), scanning blocks of points in the
+    order of a lower bound and stopping once the bound passes the best value found.
+
+    Bound of a block (voxel units): L = the lattice point nearest its moved centre c,
+    |c - L| ≤ √3/2; a point p of the block lands on lattice point q, |q - c| ≤ r + √3/2;
+    so d(q, area) ≥ d(L, area) - √3 - r, with d(L, area) = √edt[L] inside the indexed box;
+    outside it, d(q, area) ≥ d(c, [lo, hi]) - √3/2 - r ([lo, hi]: the area's lattice
+    bounds; the bound keeps the full √3 of slack)."""
+    n_blocks = centres.shape[0]
+    out = np.empty(rots.shape[0])
+    slack = math.sqrt(3.0) + 1e-6
+    for p in prange(rots.shape[0]):
+        rot = rots[p]
+        t = trans[p]
+        lb = np.empty(n_blocks)
+        for c in range(n_blocks):
+            x = (rot[0, 0] * centres[c, 0] + rot[0, 1] * centres[c, 1]
+                 + rot[0, 2] * centres[c, 2] + t[0]) * inv_d  # fmt: skip
+            y = (rot[1, 0] * centres[c, 0] + rot[1, 1] * centres[c, 1]
+                 + rot[1, 2] * centres[c, 2] + t[1]) * inv_d  # fmt: skip
+            z = (rot[2, 0] * centres[c, 0] + rot[2, 1] * centres[c, 1]
+                 + rot[2, 2] * centres[c, 2] + t[2]) * inv_d  # fmt: skip
+            a = np.int64(math.floor(x + 0.5)) - origin[0]
+            b = np.int64(math.floor(y + 0.5)) - origin[1]
+            k = np.int64(math.floor(z + 0.5)) - origin[2]
+            if 0 <= a < edt.shape[0] and 0 <= b < edt.shape[1] and 0 <= k < edt.shape[2]:
+                lb[c] = math.sqrt(edt[a, b, k]) - slack - radii[c] * inv_d
+            else:  # outside the indexed box: distance of c to the area's bounding box
+                gx = max(lo[0] - x, 0.0, x - hi[0])
+                gy = max(lo[1] - y, 0.0, y - hi[1])
+                gz = max(lo[2] - z, 0.0, z - hi[2])
+                lb[c] = math.sqrt(gx * gx + gy * gy + gz * gz) - slack - radii[c] * inv_d
+        best = INF
+        for c in np.argsort(lb):
+            bound = lb[c]
+            if bound > 0.0 and (bound * bound >= best or bound * bound > limit):
+                break
+            v, _, _, _ = _min_lookup(pts[starts[c] : starts[c + 1]], rot, t, inv_d, edt, origin)
+            if v < best:
+                best = v
+            if best == 0.0:
+                break
         out[p] = best
     return out
 

@@ -173,3 +173,22 @@ def test_paper_problem2_cases_with_shipped_layers():
             r = pc.check(p.config.x_s, p.config.y_s, p.config.lam)
             assert r.verdict == p.expect, (p.name, r.distance / MM)
     assert abs(scene.pose.phi - 78 * DEG) < 1e-12
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pruned_map_equals_full_scan(small_scene, seed):
+    """The map's branch and bound over blocks of serial points returns exactly the full
+    scan's Δ for every placement (near, touching, overlapping and far ones)."""
+    rng = np.random.default_rng(10 + seed)
+    d = small_scene.covering.delta
+    tri = random_blob(rng, 800, np.array([0.0, 0.0, 0.2]), 0.12, d)
+    ser = random_blob(rng, 400, np.array([0.25, 0.0, 0.15]), 0.12, d)
+    pc = PlacementChecker(small_scene, tri, ser, margin=rng.uniform(0.05, 0.25))
+    xs = np.linspace(-0.7, 0.7, 15)
+    ys = np.linspace(-0.6, 0.6, 11)
+    lams = rng.uniform(-np.pi, np.pi, 3)
+    fast = pc.map(xs, ys, lams)
+    full = pc.map(xs, ys, lams, prune=False)
+    assert np.array_equal(fast, full)
+    codes = classify_map(full, pc.threshold)
+    assert (codes == 0).any() and np.isfinite(full).any() and np.isinf(full).any()  # mixed

@@ -71,3 +71,39 @@ def test_compute_map_from_shipped_layers(view):
     assert (ver == 0).any() and (ver == 2).any()
     assert pm.toggle.value and sum(c.visible for c in pm.clouds) == 1
     assert math.isclose(pm.data["meta"]["threshold"], 0.03 + math.sqrt(2) * 5 * MM)
+
+
+def test_gui_map_verdicts_equal_the_full_margin_map(view):
+    """The GUI's map (index just past the threshold, pruned scan) has the verdicts of the
+    map with the default 0.3 m margin and the full scan, and reports its progress."""
+    from coverings.placement import PlacementChecker, classify_map, placement_areas
+    from coverings.store import load_layers
+
+    pm = PlacementMapView(view, step_mm=200.0, lambda_step_deg=60.0)
+
+    class Recorder:  # the status markdown, keeping every text it showed
+        def __init__(self, md):
+            self.md, self.seen = md, []
+
+        @property
+        def content(self):
+            return self.md.content
+
+        @content.setter
+        def content(self, v):
+            self.seen.append(v)
+            self.md.content = v
+
+    pm.status = rec = Recorder(pm.status)
+    pm.compute_map()
+    assert pm.data is not None, pm.status.content
+    n = pm.data["verdict"].size
+    assert any(f"{n:,} of {n:,} placements" in t for t in rec.seen)
+    assert any("indexing the tripod area" in t for t in rec.seen)
+    assert "Computed in" in pm.status.content and pm.seconds > 0
+    layers, _ = load_layers(view.scene, names=["tripod_area", "serial_area"])
+    tri, ser = placement_areas(view.scene, layers)
+    ref = PlacementChecker(view.scene, tri, ser)
+    d = ref.map(pm.data["x"], pm.data["y"], pm.data["lam"], prune=False)
+    assert np.array_equal(pm.data["verdict"], classify_map(d, ref.threshold))
+    assert pm.progress.value == pytest.approx(100.0) and not pm.progress.visible

@@ -12,8 +12,9 @@ from __future__ import annotations
 import logging
 import math
 import threading
+import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +25,8 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
+#: the map's distance index reaches this many voxels past the safety threshold
+MAP_MARGIN_VOXELS = 4
 COLORS = np.array([[214, 39, 40], [255, 191, 0], [44, 160, 44]], dtype=np.uint8)
 
 
@@ -48,6 +51,8 @@ class PlacementMapView:
         self.clouds: list = []
         self.shown = -1
         self._worker: threading.Thread | None = None
+        self._checker: Any = None  # coverings.placement.PlacementChecker, built on first compute
+        self.seconds = math.nan  # how long the last compute took [s]
         gui = view.server.gui
         with gui.add_folder("Placement map", expand_by_default=False):
             self.toggle = gui.add_checkbox("Show placement map", initial_value=False)
@@ -113,33 +118,36 @@ class PlacementMapView:
         self._select()
 
     def compute_map(self, *, background: bool = False) -> None:
-        """Compute the map from the shipped layers (grid from the scene's placement ranges)."""
+        """Compute the map from the shipped layers (grid from the scene's placement ranges).
+
+        Verdicts only: the tripod area is indexed to just past the safety threshold (Δ
+        beyond it is reported as +inf, i.e. safe), the layers already loaded by the view
+        are reused, and the checker is kept for the next click. Progress (step, λ,
+        placements done, seconds) goes to the progress bar and the status line."""
 
         def work():
-            from coverings.placement import (
-                PlacementChecker,
-                classify_map,
-                placement_areas,
-            )
-            from coverings.store import load_layers
+            from coverings.placement import classify_map
 
+            t0 = time.perf_counter()
             try:
+                self.progress.value = 0.0
                 self.progress.visible = True
-                sc = self.view.scene
-                layers, problems = load_layers(sc, names=["tripod_area", "serial_area"])
-                if problems:
-                    self.status.content = "Cannot compute: " + "; ".join(problems.values())
+                pc = self._checker_for_map(t0)
+                if pc is None:
                     return
-                tri, ser = placement_areas(sc, layers)
-                pc = PlacementChecker(sc, tri, ser)
+                sc = self.view.scene
                 pr = sc.placement_ranges
                 xs = np.arange(pr.x_range[0], pr.x_range[1] + 1e-9, self.step)
                 ys = np.arange(pr.y_range[0], pr.y_range[1] + 1e-9, self.step)
                 lams = np.arange(pr.lam_range[0], pr.lam_range[1] - 1e-9, self.lam_step)
+                n = len(xs) * len(ys) * len(lams)
 
                 def prog(f, msg):
-                    self.progress.value = 100.0 * f
-                    self.status.content = f"Computing placement map: {msg}"
+                    self.progress.value = 10.0 + 90.0 * f
+                    self.status.content = (
+                        f"Computing placement map: {msg}, {round(f * n):,} of {n:,} "
+                        f"placements ({time.perf_counter() - t0:.1f} s)"
+                    )
 
                 d = pc.map(xs, ys, lams, progress=prog)
                 self.attach({
@@ -147,6 +155,8 @@ class PlacementMapView:
                     "verdict": classify_map(d, pc.threshold),
                     "meta": {"threshold": pc.threshold, "scene": sc.name},
                 })  # fmt: skip
+                self.seconds = time.perf_counter() - t0
+                self.status.content += f" Computed in {self.seconds:.1f} s."
                 self.toggle.value = True
             except Exception as exc:  # noqa: BLE001 - shown in the panel, never a crash
                 log.exception("placement map failed")
@@ -159,6 +169,31 @@ class PlacementMapView:
             self._worker.start()
         else:
             work()
+
+    def _checker_for_map(self, t0: float):
+        """The PlacementChecker of the map (built once; None if layers are missing)."""
+        from coverings.placement import PlacementChecker, placement_areas, threshold
+        from coverings.store import load_layers
+
+        if self._checker is not None:
+            return self._checker
+        sc = self.view.scene
+        need = ["tripod_area", "serial_area"]
+        layers = {k: v for k, v in self.view.layers.layers.items() if k in need}
+        if len(layers) < len(need):
+            self.status.content = "Computing placement map: loading layers…"
+            layers, problems = load_layers(sc, names=need)
+            if problems:
+                self.status.content = "Cannot compute: " + "; ".join(problems.values())
+                return None
+        self.progress.value = 5.0  # type: ignore[misc]  # viser setter typing
+        self.status.content = (
+            f"Computing placement map: indexing the tripod area ({time.perf_counter() - t0:.1f} s)"
+        )
+        tri, ser = placement_areas(sc, layers)
+        margin = threshold(sc, tri.delta) + MAP_MARGIN_VOXELS * tri.delta
+        self._checker = PlacementChecker(sc, tri, ser, margin=margin)
+        return self._checker
 
     # ------------------------------------------------------------------ per update
 
