@@ -90,6 +90,12 @@ def test_section8_poses_from_dropdown(view, scene, index):
     elif named.expect == "turntable":
         assert "turntable" in red_bodies(view) and red_bodies(view) & serial
         assert any("turntable" in n for n in expected_pairs)
+        # see-through and outlined, not a red slab hiding the arm
+        assert view.bodies["turntable"][0].handle.opacity == palette.COLLIDING_OPACITY
+        assert view.outlines["turntable"].visible
+    if named.expect != "turntable":
+        assert view.bodies["turntable"][0].handle.opacity is None
+        assert not view.outlines["turntable"].visible
     # clearance marker between the kernel's closest points
     a, b = rep.closest[imin]
     line = view.clearance_line
@@ -97,6 +103,8 @@ def test_section8_poses_from_dropdown(view, scene, index):
     assert line.scale[2] == pytest.approx(max(np.linalg.norm(b - a), 1e-6))
     assert np.allclose(matrix_from_wxyz(line.wxyz) @ [0, 0, line.scale[2]], b - a, atol=1e-6)
     assert np.allclose([e.position for e in view.clearance_ends], rep.closest[imin])
+    assert view.clearance_label.text == f"{rep.clearance[imin] / MM:.1f} mm"
+    assert np.allclose(view.clearance_label.position, 0.5 * (a + b))
 
 
 def test_obstacle_turns_red(scene, tmp_path):
@@ -152,15 +160,24 @@ def test_unreachable_pose_is_explained(view, scene):
     assert "cannot take this pose" in status
     assert "> l_max = 600 mm" in status
     assert "761.6" in view.gui.readout.content
-    # over-long legs are amber; the telescope shows a gap between tube and rod
+    # over-long legs are amber and drawn as one strained leg: both parts stretched along
+    # the axis to meet at its middle (no gap, no floating pieces)
+    from kinematics.interference import link_segments
+
+    d, e = link_segments(view.model, view.config.as_array())[0][0]
     assert tuple(view.bodies["leg1"][0].handle.color) == palette.LIMIT
-    outer, inner = (p.handle.position for p in view.bodies["leg1"])
-    assert np.linalg.norm(inner - outer) > view.leg_part_length + 1e-3
+    outer, inner = (p.handle for p in view.bodies["leg1"])
+    stretch = np.linalg.norm(e - d) / (2 * view.leg_part_length)
+    assert stretch > 1.2 and outer.scale[2] == inner.scale[2] == pytest.approx(stretch)
+    tip = outer.position + matrix_from_wxyz(outer.wxyz) @ [0, 0, view.leg_part_length * stretch]
+    assert np.allclose(outer.position, d) and np.allclose(tip, 0.5 * (d + e))
+    assert np.allclose(inner.position, 0.5 * (d + e))
     s = view.last
     assert not s.limits_ok and s.legs.max() > scene.tripod.leg_max
     # and back to a reachable pose
     view.gui.sliders["z"].value = 500.0
     assert "Tripod limits: ok" in view.gui.status.content
+    assert outer.scale[2] == inner.scale[2] == 1.0
 
 
 def test_undefined_kinematics_do_not_break_the_view(view):
@@ -478,3 +495,19 @@ def test_named_pose_re_picked_after_a_slider_move_and_custom(view, scene):
     assert view.gui.poses.value == name and view.config == scene.poses[0].config
     view.reset()
     assert view.gui.poses.value == view.gui.pose_name(view.home)
+
+
+def test_camera_presets_frame_the_cell(view):
+    from viewer.cell_view import CAMERA_PRESETS
+
+    seen = {}
+    for name in CAMERA_PRESETS:
+        pos, at = view.camera_pose(name)
+        d = (pos - at) / np.linalg.norm(pos - at)
+        seen[name] = d
+        assert np.linalg.norm(pos - at) > 0.5  # metres: outside a cell about a metre across
+    assert seen["top"][2] > 0.99 and abs(seen["front"][0]) > 0.99 and abs(seen["side"][1]) > 0.99
+    assert view.gui.cameras.options == ("Fit", "Top", "Front", "Side")
+    view.set_camera("top")  # no client connected: nothing to move, no error
+    with pytest.raises(ValueError, match="camera preset"):
+        view.camera_pose("bottom")

@@ -70,6 +70,13 @@ log = logging.getLogger(__name__)
 FRAMES = ("world", "frame1", "serial")
 _FRAME_NODE = {"world": "", "frame1": "/frame1", "serial": "/serial_frame"}
 _N_LEGS = 3
+#: camera presets: name -> direction from the cell's centre to the camera (frame 0)
+CAMERA_PRESETS = {
+    "fit": (-0.75, -1.0, 0.55),
+    "top": (0.0, -1e-3, 1.0),  # (a hair off the vertical: the up direction stays +z)
+    "front": (-1.0, 0.0, 0.0),
+    "side": (0.0, -1.0, 0.0),
+}
 
 
 @dataclass
@@ -174,6 +181,7 @@ class CellView:
         self._frame_T = {f: np.eye(4) for f in FRAMES}
         self._frame_key: dict[str, tuple[float, ...]] = {}  # fields each frame was posed for
         self._clearance_sent = np.full((2, 3), np.nan)
+        self._stretch_sent = np.ones(_N_LEGS)  # axial scale of each leg's two parts
         self._color_sent: dict[str, tuple[int, int, int]] = {}
         self.parts: dict[str, Part] = {}
         self.bodies: dict[str, list[Part]] = {}  # body name -> parts drawn for it
@@ -272,7 +280,7 @@ class CellView:
             red = self._colour(rep.colliding, int(lim.flags[0]))
             imin = rep.min_index
             if np.isfinite(rep.closest[imin]).all():
-                self._mark_clearance(rep.closest[imin])
+                self._mark_clearance(rep.closest[imin], float(rep.clearance[imin]))
             notes = tuple(lim.explain(0, self.scene.tripod))
             if not np.isfinite(seg).all():
                 c = self.config
@@ -398,9 +406,16 @@ class CellView:
         self._add_part("platform_plate", meshes.prism(e_xy, -t_plate / 2, t_plate / 2), "world",
                        palette.PLATE)  # fmt: skip
         lo, hi = scene.turntable.box_frame1()
-        self.bodies["turntable"] = [
-            self._add_part("turntable", meshes.box(lo, hi), "frame1", palette.TURNTABLE)
-        ]
+        table = meshes.box(lo, hi)
+        self.bodies["turntable"] = [self._add_part("turntable", table, "frame1", palette.TURNTABLE)]
+        # colliding, the turntable turns see-through red with a red wire outline (a solid
+        # red slab would hide the arm that hits it)
+        self.outlines: dict[str, viser.MeshHandle] = {}
+        verts, faces = meshes.mesh_arrays(table)
+        self.outlines["turntable"] = sc.add_mesh_simple(
+            "/frame1/turntable_outline", verts, faces, color=palette.COLLIDING, wireframe=True,
+            visible=False, cast_shadow=False,
+        )  # fmt: skip
         for b in scene.obstacles:
             part = self._add_part(f"obstacles/{b.name}", meshes.box(b.lo, b.hi), "world",
                                   palette.OBSTACLE)  # fmt: skip
@@ -413,10 +428,19 @@ class CellView:
             self._add_part("column", meshes.box((-w, -w, bottom), (w, w, top)), "serial",
                            palette.COLUMN)  # fmt: skip
         # least-clearance marker: a unit cylinder along +z, posed and stretched (scale z)
+        # (plus a line of constant screen width along it and a length label, so it stays
+        # visible when zoomed out)
         r = 0.25 * tp.link_diameter
-        verts, faces = meshes.mesh_arrays(meshes.rod(1.0, 0.2 * r, segments=12))
+        verts, faces = meshes.mesh_arrays(meshes.rod(1.0, 0.45 * r, segments=12))
         self.clearance_line = sc.add_mesh_simple(
             "/clearance/line", verts, faces, color=palette.CLEARANCE, cast_shadow=False
+        )
+        sc.add_line_segments(
+            "/clearance/line/screen", np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]]),
+            palette.CLEARANCE, thickness=3.0, thickness_units="screen",
+        )  # fmt: skip
+        self.clearance_label = sc.add_label(
+            "/clearance/label", "", anchor="bottom-left", font_screen_scale=0.9
         )
         self.clearance_ends = [
             sc.add_icosphere(f"/clearance/{k}", radius=r, color=palette.CLEARANCE) for k in "ab"
@@ -441,16 +465,45 @@ class CellView:
         return float(np.floor(min(zs) * 10.0) / 10.0)
 
     def _set_camera(self, seg0: np.ndarray) -> None:
-        pts = seg0.reshape(-1, 3)
-        lo, hi = pts.min(0), pts.max(0)
+        position, look_at = self.camera_pose("fit", seg0)
+        cam = self.server.initial_camera
+        cam.look_at = tuple(look_at)
+        cam.position = tuple(position)
+        cam.up = (0.0, 0.0, 1.0)
+
+    def camera_pose(self, preset: str, seg: np.ndarray | None = None):
+        """(position, look_at) [m, frame 0] of a camera preset framing the cell (links at
+        ``seg`` (13, 2, 3), default: the current pose, and the turntable).
+
+        Presets (:data:`CAMERA_PRESETS`): "fit" — from the side the tripod's platform and
+        the serial arm face (-x0), a little above; "top" — from above; "front" — along
+        +x0; "side" — along +y0."""
+        if preset not in CAMERA_PRESETS:
+            raise ValueError(f"camera preset must be one of {CAMERA_PRESETS}, got {preset!r}")
+        if seg is None:
+            seg = link_segments(self.model, self.config.as_array()[None, :])[0]
+        pts = [seg.reshape(-1, 3)]
+        lo, hi = self.scene.turntable.box_frame1()
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])])  # fmt: skip
+        pts.append(corners @ self._frame_T["frame1"][:3, :3].T + self._frame_T["frame1"][:3, 3])
+        p = np.concatenate(pts)
+        p = p[np.isfinite(p).all(axis=1)]
+        lo, hi = p.min(0), p.max(0)
         centre = 0.5 * (lo + hi)
         size = float(np.linalg.norm(hi - lo))
-        cam = self.server.initial_camera
-        cam.look_at = tuple(centre)
-        # from the side the tripod's platform and the serial arm face (-x0), a little above
-        view_dir = np.array([-0.75, -1.0, 0.55])
-        cam.position = tuple(centre + 0.95 * size * view_dir / np.linalg.norm(view_dir))
-        cam.up = (0.0, 0.0, 1.0)
+        view_dir = np.array(CAMERA_PRESETS[preset], dtype=np.float64)
+        return centre + 0.95 * size * view_dir / np.linalg.norm(view_dir), centre
+
+    def set_camera(self, preset: str, client=None) -> None:
+        """Move the camera of ``client`` (default: every connected client) to a preset."""
+        position, look_at = self.camera_pose(preset)
+        clients = [client] if client is not None else self.server.get_clients().values()
+        for c in clients:
+            with c.atomic():
+                c.camera.up_direction = (0.0, 0.0, 1.0)
+                c.camera.look_at = tuple(look_at)
+                c.camera.position = tuple(position)
 
     # ------------------------------------------------------------------ per update
 
@@ -476,7 +529,17 @@ class CellView:
         """seg (13, 2, 3): capsule axes in frame 0 (link_segments). Sends only the poses
         that changed (a serial-arm slider moves no tripod link)."""
         wxyz = wxyz_z_to(seg[:, 1] - seg[:, 0])
-        tele = meshes.telescope_segments(seg[:_N_LEGS, 0], seg[:_N_LEGS, 1], self.leg_part_length)
+        # a leg longer than both parts together is drawn stretched (one strained leg, no
+        # gap): each part scaled along its axis to half the leg
+        stretch = meshes.telescope_stretch(seg[:_N_LEGS, 0], seg[:_N_LEGS, 1],
+                                           self.leg_part_length)  # fmt: skip
+        tele = meshes.telescope_segments(seg[:_N_LEGS, 0], seg[:_N_LEGS, 1],
+                                         self.leg_part_length * stretch[:, None])  # fmt: skip
+        ok = np.isfinite(stretch)
+        for i in np.flatnonzero(ok & (stretch != self._stretch_sent)):
+            for part in self.bodies[LINK_NAMES[i]]:
+                part.handle.scale = (1.0, 1.0, float(stretch[i]))
+            self._stretch_sent[i] = stretch[i]
         # rows in self._moving order: legs (outer, inner) x 3, other links, platform plate
         pos = np.concatenate([tele[:, :, 0].transpose(1, 0, 2).reshape(-1, 3), seg[_N_LEGS:, 0]])
         rot = np.concatenate([np.repeat(wxyz[:_N_LEGS], 2, axis=0), wxyz[_N_LEGS:]])
@@ -507,10 +570,15 @@ class CellView:
                 if self._color_sent.get(part.name) != color:
                     part.handle.color = color
                     self._color_sent[part.name] = color
+                    if part.name in self.outlines:  # big bodies: see-through + outlined
+                        hit = color == palette.COLLIDING
+                        part.handle.opacity = palette.COLLIDING_OPACITY if hit else None
+                        self.outlines[part.name].visible = hit
         return tuple(names[b] for b in sorted(red))
 
-    def _mark_clearance(self, closest: np.ndarray) -> None:
-        """Marker from closest[0] to closest[1] (2, 3) [m]."""
+    def _mark_clearance(self, closest: np.ndarray, clearance: float) -> None:
+        """Marker from closest[0] to closest[1] (2, 3) [m], labelled with the clearance."""
+        self.clearance_label.text = f"{clearance / MM:.1f} mm"
         if np.array_equal(closest, self._clearance_sent):
             return
         a, b = closest
@@ -521,6 +589,7 @@ class CellView:
         line.scale = (1.0, 1.0, max(length, 1e-6))
         for end, p in zip(self.clearance_ends, closest):
             end.position = p
+        self.clearance_label.position = 0.5 * (a + b)
         self._clearance_sent = closest.copy()
 
     # ------------------------------------------------------------------ export helpers

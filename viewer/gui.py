@@ -23,6 +23,8 @@ import viser
 
 from kinematics.params import MM, Q_FIELDS, Q_UNITS, Configuration, from_edge_units, to_edge_units
 
+from .cell_view import CAMERA_PRESETS
+
 if TYPE_CHECKING:
     from .cell_view import CellView, ViewSummary
 
@@ -152,6 +154,14 @@ class CellGui:
                     )  # fmt: skip
                     s.on_update(self._slider_callback(f))
                     self.sliders[f] = s
+
+        self.folders["Camera"] = folder = gui.add_folder("Camera")
+        with folder:
+            self.cameras = gui.add_button_group("View", tuple(p.capitalize() for p in
+                                                              CAMERA_PRESETS))  # fmt: skip
+        self.cameras.on_click(
+            lambda e: self.view.set_camera(str(e.target.value).lower(), client=e.client)
+        )
 
         self.folders["Interference"] = folder = gui.add_folder("Interference")
         with folder:

@@ -10,8 +10,9 @@ meshes. Every solid is built once, in its own local frame; the viewer then only 
   length :func:`telescope_length` = l_max / 2, sliding along the axis D_iE_i
   (:func:`telescope_segments`). Their union is exactly the capsule D_iE_i whenever
   l_max / 2 ≤ |D_iE_i| ≤ l_max — which contains [l_min, l_max] when l_max ≤ 2 l_min (the
-  paper: 300/600 mm, equality). Beyond l_max a gap opens between them (over-extension);
-  below l_max / 2 each part pokes out past the far joint (under-length).
+  paper: 300/600 mm, equality). Beyond l_max the viewer stretches both parts along the
+  axis (:func:`telescope_stretch`): one visibly strained leg, amber, never two pieces with
+  a gap; below l_max / 2 each part pokes out past the far joint (under-length).
 """
 
 from __future__ import annotations
@@ -101,13 +102,14 @@ def telescope_length(leg_min: float, leg_max: float) -> float:
     return part
 
 
-def telescope_segments(d: np.ndarray, e: np.ndarray, part_length: float) -> np.ndarray:
+def telescope_segments(d: np.ndarray, e: np.ndarray, part_length: float | np.ndarray) -> np.ndarray:
     """Axes of the outer tube and the inner rod of legs D→E.
 
     Args:
         d: (N, 3) base joints D_i [m].
         e: (N, 3) platform joints E_i [m].
-        part_length: length of each part [m] (:func:`telescope_length`).
+        part_length: length of each part [m] (:func:`telescope_length`), or (N, 1) per
+            leg (stretched parts).
 
     Returns:
         (2, N, 2, 3): [0] outer tube [D, D + L·u], [1] inner rod [E - L·u, E],
@@ -121,3 +123,10 @@ def telescope_segments(d: np.ndarray, e: np.ndarray, part_length: float) -> np.n
     outer = np.stack([d, d + step], axis=-2)
     inner = np.stack([e - step, e], axis=-2)
     return np.stack([outer, inner])
+
+
+def telescope_stretch(d: np.ndarray, e: np.ndarray, part_length: float) -> np.ndarray:
+    """(N,) axial scale of both parts of legs D→E: 1 while they overlap (|DE| ≤ 2L), else
+    |DE| / 2L, so the two scaled parts meet at the leg's middle (NaN if D or E is)."""
+    length = np.linalg.norm(np.asarray(e, float) - np.asarray(d, float), axis=-1)
+    return np.maximum(length / (2.0 * part_length), 1.0)

@@ -4,6 +4,7 @@ a picture can be checked for collisions by counting red pixels."""
 from __future__ import annotations
 
 COLLIDING = (230, 25, 25)  # a body in a colliding pair
+COLLIDING_OPACITY = 0.35  # a colliding big body (turntable): see-through, outlined
 LIMIT = (255, 170, 0)  # a leg outside [l_min, l_max] (amber)
 
 LEG_OUTER = (60, 100, 165)  # tripod leg, outer tube (from D_i)
