@@ -103,6 +103,9 @@ def test_section8_poses_from_dropdown(view, scene, index):
     assert line.scale[2] == pytest.approx(max(np.linalg.norm(b - a), 1e-6))
     assert np.allclose(matrix_from_wxyz(line.wxyz) @ [0, 0, line.scale[2]], b - a, atol=1e-6)
     assert np.allclose([e.position for e in view.clearance_ends], rep.closest[imin])
+    screen = view.clearance_screen_line
+    assert np.allclose(screen.position, a) and np.allclose(screen.wxyz, line.wxyz)
+    assert screen.scale[2] == line.scale[2]
     assert view.clearance_label.text == f"{rep.clearance[imin] / MM:.1f} mm"
     assert np.allclose(view.clearance_label.position, 0.5 * (a + b))
 
@@ -506,7 +509,7 @@ def test_camera_presets_frame_the_cell(view):
         d = (pos - at) / np.linalg.norm(pos - at)
         seen[name] = d
         assert np.linalg.norm(pos - at) > 0.5  # metres: outside a cell about a metre across
-    assert seen["top"][2] > 0.99 and abs(seen["front"][0]) > 0.99 and abs(seen["side"][1]) > 0.99
+    assert seen["top"][2] > 0.97 and abs(seen["front"][0]) > 0.99 and abs(seen["side"][1]) > 0.99
     assert view.gui.cameras.options == ("Fit", "Top", "Front", "Side")
     view.set_camera("top")  # no client connected: nothing to move, no error
     with pytest.raises(ValueError, match="camera preset"):

@@ -226,3 +226,122 @@ def test_re_picking_a_named_pose_in_the_browser_re_applies_it(page, cell):
                "the page's θ3 slider back on the pose")  # fmt: skip
     assert dropdown.input_value() == target.name
     assert cell.last.collides and {"leg3", "serial1"} <= set(cell.last.red)
+
+
+# ----------------------------------------------------------------------------- screenshots
+
+
+@pytest.fixture(scope="module")
+def shot(browser, tmp_path_factory):
+    """One view and one page for the screenshot tests below (each sets its own pose)."""
+    scene = load_scene()
+    view = CellView(scene, port=0, pose=scene.poses[1].name,
+                    out_dir=tmp_path_factory.mktemp("shots"), load_layers=False)  # fmt: skip
+    ctx = browser.new_context(viewport={"width": 1024, "height": 768})
+    page = ctx.new_page()
+    client = open_page(page, view)
+    yield view, page, client
+    ctx.close()
+    view.close()
+
+
+def look_at(target, eye):
+    """(wxyz, position) of a viser render camera (OpenCV axes: x right, y down, z ahead)
+    at ``eye`` looking at ``target``, z up in the picture."""
+    from viewer.poses import wxyz_from_matrix
+
+    eye = np.asarray(eye, float)
+    fwd = np.asarray(target, float) - eye
+    fwd /= np.linalg.norm(fwd)
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    down = np.cross(fwd, right)
+    return wxyz_from_matrix(np.column_stack([right, down, fwd])), eye
+
+
+def project(points, wxyz, eye, fov, h, w):
+    """Pixel (row, col) of world points (N, 3) in a get_render(h, w, fov=) picture."""
+    from viewer.poses import matrix_from_wxyz
+
+    pc = (np.asarray(points, float) - eye) @ matrix_from_wxyz(wxyz)
+    f = 0.5 * h / np.tan(0.5 * fov)
+    return np.stack([f * pc[:, 1] / pc[:, 2] + h / 2, f * pc[:, 0] / pc[:, 2] + w / 2], -1)
+
+
+def outward_normal(view, d, e) -> np.ndarray:
+    """A unit vector perpendicular to the segment d-e pointing away from the cell."""
+    from kinematics.interference import link_segments
+
+    u = (e - d) / np.linalg.norm(e - d)
+    n1 = np.cross(u, [0.0, 0.0, 1.0])
+    n1 /= np.linalg.norm(n1)
+    n2 = np.cross(u, n1)
+    centre = link_segments(view.model, view.config.as_array())[0].reshape(-1, 3).mean(axis=0)
+    away = 0.5 * (d + e) - centre
+    return max((n1, -n1, n2, -n2), key=lambda n: float(n @ away))
+
+
+def amber(rgb: np.ndarray) -> np.ndarray:
+    r, g, b = (rgb[..., k].astype(np.int32) for k in range(3))
+    return (r > 120) & (g > 0.4 * r) & (g < 0.9 * r) & (b < 0.45 * r)
+
+
+def test_over_long_leg_is_one_strained_leg_in_the_picture(shot):
+    """z = 700 mm: legs ≈ 762 mm > l_max. Along leg 1 (seen from outside the cell) the
+    picture is amber from near D to near E — no gap between the two parts."""
+    from kinematics.interference import link_segments
+    from kinematics.params import MM
+
+    view, _, client = shot
+    view.set_pose(view.home, z=700 * MM)
+    d, e = link_segments(view.model, view.config.as_array())[0][0]
+    mid = 0.5 * (d + e)
+    eye = mid + 0.9 * outward_normal(view, d, e)
+    wxyz, eye = look_at(mid, eye)
+    fov = 0.9
+    img = client.get_render(H, W, wxyz=wxyz, position=eye, fov=fov, timeout=60)
+    t = np.linspace(0.15, 0.85, 15)[:, None]
+    px = np.round(project(d + t * (e - d), wxyz, eye, fov, H, W)).astype(int)
+    assert ((px >= 2) & (px < [H - 2, W - 2])).all(), "leg outside the picture"
+    hits = [amber(img[r - 2 : r + 3, c - 2 : c + 3]).any() for r, c in px]
+    assert all(hits), f"leg not drawn whole along its axis: {hits}"
+    view.reset()
+
+
+def test_colliding_turntable_is_see_through_not_a_red_slab(shot):
+    """Fig. 12c (serial arm into the turntable): the colliding links are red, and the
+    turntable is a light see-through red with an outline — far fewer pixels of solid
+    (shaded) red than an opaque red slab would cover."""
+    view, _, client = shot
+    view.set_named_pose(2)
+    assert "turntable" in view.last.red
+    table = view.bodies["turntable"][0].handle
+    wxyz, eye = look_at(view.last.closest.mean(axis=0), view.camera_pose("fit")[0])
+    slab, red = [], []
+    for opacity in (None, table.opacity):  # an opaque red slab (as before), then as drawn
+        table.opacity = opacity
+        view.outlines["turntable"].visible = opacity is not None
+        img = client.get_render(H, W, wxyz=wxyz, position=eye, fov=0.9, timeout=60)
+        r, g, b = (img[..., k].astype(np.int32) for k in range(3))
+        slab.append(float(((r > 90) & (g < 45) & (b < 45)).mean()))
+        red.append(red_fraction(img))
+    assert slab[0] > 0.05, "the opaque slab was not in the picture"
+    assert slab[1] < 0.25 * slab[0], slab
+    assert red[1] > 1e-3, "colliding links not red"
+    view.reset()
+
+
+def test_camera_preset_buttons_move_the_browser_camera(shot):
+    """The Top and Front buttons clicked in the page move that client's camera to the
+    presets; both pictures show the robots and differ."""
+    view, page, client = shot
+    imgs = {}
+    for name in ("Top", "Front"):
+        page.get_by_role("button", name=name, exact=True).click()
+        want, at = view.camera_pose(name.lower())
+        wait_until(lambda w=want: np.allclose(client.camera.position, w, atol=1e-3), 20,
+                   f"the {name} camera")  # fmt: skip
+        imgs[name] = client.get_render(H, W, timeout=60)
+        assert link_fraction(imgs[name]) > 3e-3, f"robots not in the {name} picture"
+    top, front = (imgs[k].astype(np.int32) for k in ("Top", "Front"))
+    assert np.abs(top - front).mean() > 5.0

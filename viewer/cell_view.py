@@ -73,7 +73,7 @@ _N_LEGS = 3
 #: camera presets: name -> direction from the cell's centre to the camera (frame 0)
 CAMERA_PRESETS = {
     "fit": (-0.75, -1.0, 0.55),
-    "top": (0.0, -1e-3, 1.0),  # (a hair off the vertical: the up direction stays +z)
+    "top": (0.0, -0.2, 1.0),  # (a little off the vertical: the camera keeps +z up)
     "front": (-1.0, 0.0, 0.0),
     "side": (0.0, -1.0, 0.0),
 }
@@ -435,8 +435,8 @@ class CellView:
         self.clearance_line = sc.add_mesh_simple(
             "/clearance/line", verts, faces, color=palette.CLEARANCE, cast_shadow=False
         )
-        sc.add_line_segments(
-            "/clearance/line/screen", np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]]),
+        self.clearance_screen_line = sc.add_line_segments(
+            "/clearance/screen_line", np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]]),
             palette.CLEARANCE, thickness=3.0, thickness_units="screen",
         )  # fmt: skip
         self.clearance_label = sc.add_label(
@@ -500,10 +500,10 @@ class CellView:
         position, look_at = self.camera_pose(preset)
         clients = [client] if client is not None else self.server.get_clients().values()
         for c in clients:
-            with c.atomic():
+            with c.atomic():  # position first: viser moves look_at along with it
                 c.camera.up_direction = (0.0, 0.0, 1.0)
-                c.camera.look_at = tuple(look_at)
                 c.camera.position = tuple(position)
+                c.camera.look_at = tuple(look_at)
 
     # ------------------------------------------------------------------ per update
 
@@ -585,8 +585,9 @@ class CellView:
         d = b - a
         length = float(np.linalg.norm(d))
         line = self.clearance_line
-        send_pose(line, wxyz_z_to(d[None])[0] if length > 1e-9 else IDENTITY_WXYZ, a)
-        line.scale = (1.0, 1.0, max(length, 1e-6))
+        for h in (line, self.clearance_screen_line):  # (a node's scale is not its children's)
+            send_pose(h, wxyz_z_to(d[None])[0] if length > 1e-9 else IDENTITY_WXYZ, a)
+            h.scale = (1.0, 1.0, max(length, 1e-6))
         for end, p in zip(self.clearance_ends, closest):
             end.position = p
         self.clearance_label.position = 0.5 * (a + b)
