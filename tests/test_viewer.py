@@ -514,3 +514,35 @@ def test_camera_presets_frame_the_cell(view):
     view.set_camera("top")  # no client connected: nothing to move, no error
     with pytest.raises(ValueError, match="camera preset"):
         view.camera_pose("bottom")
+
+
+def test_exports_include_visible_layers_and_never_overwrite(scene, layers_dir, tmp_path):
+    view = CellView(scene, port=0, out_dir=tmp_path / "out", layers_dir=layers_dir,
+                    background_layers=False)  # fmt: skip
+    try:
+        view.layers.set_visible("tripod_workspace", True)  # serial_workspace stays hidden
+        paths = [view.export_glb() for _ in range(3)]  # same second: three files
+        assert len(set(paths)) == 3 and all(p.stat().st_size > 1000 for p in paths)
+        g = trimesh.load(paths[-1])
+        names = set(g.geometry)
+        assert {"layers_tripod_workspace_inner", "layers_tripod_workspace_boundary"} <= names
+        assert not any("serial_workspace" in n for n in names)
+        inner = g.geometry["layers_tripod_workspace_inner"]
+        lay = view.layers.layers["tripod_workspace"]
+        assert inner.volume == pytest.approx(lay.inner.count * lay.delta**3, rel=1e-3)
+        colours = tuple(inner.visual.face_colors[0][:3])
+        assert colours == palette.layer_colors("tripod_workspace")[0]
+        # in frame 0: the layer's voxel centres moved by frame 1's pose
+        rot, t = frame1_transform(view.config.phi, scene.tripod.base_offset_x,
+                                  scene.tripod.base_offset_y)  # fmt: skip
+        c = lay.inner.to_points() @ rot.T + t
+        assert np.allclose(np.asarray(inner.bounds).mean(0), 0.5 * (c.min(0) + c.max(0)),
+                           atol=lay.delta)  # fmt: skip
+        stl = trimesh.load(view.export_stl())
+        assert len(stl.faces) == sum(len(m.faces) for m in g.geometry.values())
+        # the notice names the whole file
+        view.gui.export_stl.value = True
+        newest = max((view.out_dir).glob("*.stl"), key=lambda p: p.stat().st_mtime_ns)
+        assert f"**{newest.name}**" in view.gui.export_status.content
+    finally:
+        view.close()

@@ -69,6 +69,7 @@ log = logging.getLogger(__name__)
 #: Frames a part (or a layer) can hang from; "world" = frame 0.
 FRAMES = ("world", "frame1", "serial")
 _FRAME_NODE = {"world": "", "frame1": "/frame1", "serial": "/serial_frame"}
+_LAYER_FRAME = {"frame0": "world", "frame1": "frame1", "serial": "serial"}  # layer -> FRAMES
 _N_LEGS = 3
 #: camera presets: name -> direction from the cell's centre to the camera (frame 0)
 CAMERA_PRESETS = {
@@ -596,16 +597,34 @@ class CellView:
     # ------------------------------------------------------------------ export helpers
 
     def _placed_parts(self):
-        """(name, solid, 4x4 world transform, current colour) of every visible part."""
+        """(name, solid, 4x4 world transform, current colour) of every visible part
+        (stretched legs with their axial scale) and of every visible layer (one trimesh
+        surface per part, inner / boundary, in its layer's colour)."""
         out = []
         for part in self.parts.values():
             h = part.handle
             if not h.visible:
                 continue
             world = self._frame_T[part.frame] @ transform(h.wxyz, h.position)
+            world = world @ np.diag([*np.broadcast_to(np.asarray(h.scale, float), 3), 1.0])
             out.append((part.name, part.solid, world, tuple(int(v) for v in h.color)))
+        for name, (layer, meshes_) in self.layers.visible_meshes().items():
+            world = self._frame_T[_LAYER_FRAME[layer.frame]]
+            for kind, (mesh, color) in meshes_.items():
+                out.append((f"layers/{name}/{kind}", mesh, world, color))
         return out
 
     def _out_path(self, ext: str) -> Path:
+        """out/<scene>_<date-time>[_<n>].<ext>, reserved (created empty) so that two
+        exports in the same second, from any threads, never share a file."""
         stamp = time.strftime("%Y%m%d-%H%M%S")
-        return self.out_dir / f"{self.scene.name}_{stamp}.{ext}"
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        for n in range(1, 10_000):
+            suffix = "" if n == 1 else f"_{n}"
+            path = self.out_dir / f"{self.scene.name}_{stamp}{suffix}.{ext}"
+            try:
+                path.open("x").close()
+            except FileExistsError:
+                continue
+            return path
+        raise RuntimeError(f"no free file name for {stamp} in {self.out_dir}")

@@ -20,10 +20,18 @@ log = logging.getLogger(__name__)
 
 
 def cell_scene(placed) -> trimesh.Scene:
-    """trimesh Scene [m] from (name, solid, 4x4 world transform, rgb) tuples."""
+    """trimesh Scene [m] from (name, solid, 4x4 world transform, rgb) tuples; a solid is a
+    manifold3d solid or a trimesh (a layer's voxel surface)."""
     scene = trimesh.Scene()
     for name, solid, matrix, color in placed:
-        scene.add_geometry(to_trimesh(solid, matrix, color), geom_name=name.replace("/", "_"))
+        if isinstance(solid, trimesh.Trimesh):  # a layer's voxel surface (metres)
+            mesh = solid.copy()
+            mesh.apply_transform(matrix)
+            rgba = np.tile(np.array([*color[:3], 255], dtype=np.uint8), (len(mesh.faces), 1))
+            mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=rgba)
+        else:
+            mesh = to_trimesh(solid, matrix, color)
+        scene.add_geometry(mesh, geom_name=name.replace("/", "_"))
     scene.units = "m"
     return scene
 

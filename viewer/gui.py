@@ -272,9 +272,12 @@ class CellGui:
             log.exception("export %s failed", kind)
             self.export_status.content = f"**{kind.upper()} failed:** {exc}"
             return
-        if event.client is not None:
-            event.client.send_file_download(path.name, path.read_bytes())
-        self.export_status.content = f"Wrote `{path}`."
+        if event.client is not None:  # straight to the browser's downloads, then a notice
+            event.client.send_file_download(path.name, path.read_bytes(), save_immediately=True)
+            event.client.add_notification(
+                f"Downloaded {kind.upper()}", path.name, auto_close_seconds=8.0
+            )
+        self.export_status.content = f"Wrote `{path}`  \n(file name: **{path.name}**)"
 
     # ------------------------------------------------------------------ view -> GUI
 

@@ -74,6 +74,7 @@ class LayersView:
         self.clouds: dict[str, tuple] = {}
         self.shown: dict[str, tuple[int, int]] = {}  # drawn points, total voxels
         self.toggles: dict = {}
+        self._meshes: dict[str, dict] = {}  # name -> export surfaces (visible_meshes)
         self.note = ""  # transient status line (loading, progress message, errors)
         self._lock = threading.RLock()
         self._worker: threading.Thread | None = None  # the last recompute
@@ -177,6 +178,7 @@ class LayersView:
         with self._lock:
             for h in self.clouds.pop(layer.name, ()):
                 h.remove()
+            self._meshes.pop(layer.name, None)
             clouds = tuple(
                 scene.add_point_cloud(
                     f"{base}/{part}", pts.astype(np.float32), rgb,
@@ -199,6 +201,28 @@ class LayersView:
         if total > len(inner_pts) + len(bound_pts):
             log.info("layer %s: drawing %d of %d voxels", layer.name,
                      len(inner_pts) + len(bound_pts), total)  # fmt: skip
+
+    def visible_meshes(self) -> dict[str, tuple[Layer, dict[str, tuple[Any, tuple]]]]:
+        """name -> (layer, {"inner" | "boundary": (trimesh surface [m, layer frame], rgb)})
+        of every shown layer, for the exports (surfaces built once per layer)."""
+        from coverings.export import voxel_mesh
+
+        out = {}
+        with self._lock:
+            for name, clouds in self.clouds.items():
+                if not any(h.visible for h in clouds):
+                    continue
+                layer = self.layers[name]
+                if name not in self._meshes:
+                    rgb = palette.layer_colors(name)
+                    self._meshes[name] = {
+                        kind: (voxel_mesh(vox, separate_pinches=True), rgb[k])
+                        for k, (kind, vox) in enumerate((("inner", layer.inner),
+                                                         ("boundary", layer.boundary)))
+                        if not vox.is_empty
+                    }  # fmt: skip
+                out[name] = (layer, self._meshes[name])
+        return out
 
     def set_visible(self, name: str, visible: bool) -> None:
         """Show or hide both parts of a layer (also ticks its checkbox)."""
