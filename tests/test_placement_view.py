@@ -107,3 +107,19 @@ def test_gui_map_verdicts_equal_the_full_margin_map(view):
     d = ref.map(pm.data["x"], pm.data["y"], pm.data["lam"], prune=False)
     assert np.array_equal(pm.data["verdict"], classify_map(d, ref.threshold))
     assert pm.progress.value == pytest.approx(100.0) and not pm.progress.visible
+
+
+def test_map_marks_the_current_placement_and_has_a_legend(view, tmp_path):
+    sc = view.scene
+    xs, ys, lams, d = fake_map(sc, [0.0])
+    save_map(tmp_path / f"placement_map_{sc.name}.npz", sc, xs, ys, lams, d, 0.037)
+    pm = PlacementMapView(view)
+    assert not pm.marker.visible and not pm.legend.visible
+    pm.toggle.value = True
+    assert pm.marker.visible and pm.legend.visible
+    for label in ("safe", "collision possible", "intersect", "current placement"):
+        assert label in pm.legend.content
+    view.set_pose(x_s=0.3, y_s=-0.2)
+    assert np.allclose(pm.marker.position[:2], (0.3, -0.2))
+    pm.toggle.value = False
+    assert not pm.marker.visible and not pm.legend.visible

@@ -127,3 +127,16 @@ def test_trajectory_view_once(capsys):
     out = capsys.readouterr().out
     assert code == 0
     assert "COLLISION at t = 0.167" in out and "colliding pairs (1): leg3–serial1" in out
+
+
+def test_clearance_plot_has_a_seconds_axis_and_a_cursor_at_the_current_time(view):
+    pl = view.player
+    pl.load(EXAMPLES / "through_fig12a.toml")
+    assert pl.plot.scales["x"]["time"] is False  # seconds, not clock time
+    assert [a["label"] for a in pl.plot.axes] == ["t [s]", "clearance [mm]"]
+    for t in (0.0, 1.3, 2.0, 4.0):
+        pl.seek(t)
+        ts, cs, now = (np.asarray(a) for a in pl.plot.data)
+        assert np.array_equal(now, cs)  # the dot sits on the curve
+        (k,) = pl.plot.series[2]["points"]["filter"]
+        assert abs(ts[k] - t) == pytest.approx(np.abs(ts - t).min())

@@ -27,6 +27,7 @@ log = logging.getLogger(__name__)
 
 #: the map's distance index reaches this many voxels past the safety threshold
 MAP_MARGIN_VOXELS = 4
+MARKER = (30, 30, 40)  # the current placement
 COLORS = np.array([[214, 39, 40], [255, 191, 0], [44, 160, 44]], dtype=np.uint8)
 
 
@@ -59,6 +60,19 @@ class PlacementMapView:
             self.compute = gui.add_button("Compute placement map")
             self.progress = gui.add_progress_bar(0.0, visible=False)
             self.status = gui.add_markdown("No map loaded.")
+            self.legend = gui.add_html(
+                "<div style='font-size:0.8em'>"
+                + " &nbsp; ".join(f"{_swatch(COLORS[k])} {label}" for k, label in
+                                  ((2, "safe"), (1, "collision possible"), (0, "intersect")))
+                + " &nbsp; ● current placement</div>",
+                visible=False,
+            )  # fmt: skip
+        # the current placement (x_s, y_s) on the map: a dark disc, shown with the map
+        self.marker = view.server.scene.add_cylinder(
+            "/placement_map/current", radius=0.03, height=0.004, color=MARKER,
+            position=(view.config.x_s, view.config.y_s, view.floor_z + 0.004), visible=False,
+            cast_shadow=False,
+        )  # fmt: skip
         self.toggle.on_update(lambda _: self._select())
         self.compute.on_click(lambda _: self.compute_map(background=True))
         view.add_update_listener(self._on_update)
@@ -199,6 +213,9 @@ class PlacementMapView:
 
     def _on_update(self, summary: ViewSummary) -> None:
         self._select()
+        if self.shown >= 0:
+            c = summary.config
+            self.marker.position = (c.x_s, c.y_s, self.view.floor_z + 0.004)
 
     def _select(self) -> None:
         if self.data is None or not self.clouds:
@@ -212,3 +229,15 @@ class PlacementMapView:
         for a, c in enumerate(self.clouds):
             c.visible = a == want
         self.shown = want
+        self.marker.visible = self.legend.visible = want >= 0
+        if want >= 0:
+            c = self.view.config
+            self.marker.position = (c.x_s, c.y_s, self.view.floor_z + 0.004)
+
+
+def _swatch(rgb) -> str:
+    r, g, b = (int(v) for v in rgb)
+    return (
+        f"<span style='display:inline-block;width:0.8em;height:0.8em;"
+        f"background:rgb({r},{g},{b});vertical-align:middle'></span>"
+    )

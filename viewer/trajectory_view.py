@@ -54,6 +54,19 @@ def clearance_curve(rep: TrajectoryReport, n: int = PLOT_POINTS) -> tuple[np.nda
     return t[sel], c[sel]
 
 
+def plot_series(cursor: int) -> tuple:
+    """uPlot series of the clearance plot: t [s], the clearance curve, and "now" — the
+    same values drawn only as one dot, at sample ``cursor`` (the current time): moving
+    the cursor resends this small tuple, not the curve."""
+    return (
+        uplot.Series(label="t [s]"),
+        uplot.Series(label="clearance [mm]", stroke="#c0392b", width=1.5),
+        uplot.Series(label="now", stroke="rgba(0,0,0,0)", width=0,
+                     points=uplot.Series_Points(show=True, size=10, fill="#1f3b73",
+                                                stroke="#1f3b73", filter=(cursor,))),
+    )  # fmt: skip
+
+
 class TrajectoryPlayer:
     """The panel and the playback state (handles are attributes, for tests and scripts).
 
@@ -89,12 +102,16 @@ class TrajectoryPlayer:
             self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="1×")
             self.collision = gui.add_markdown("")
             self.goto_collision = gui.add_button("Go to first collision", disabled=True)
+            # x in seconds (not uPlot's default clock time); a dot marks the current time
             self.plot = gui.add_uplot(
-                data=(np.zeros(2), np.zeros(2)),
-                series=(uplot.Series(label="t [s]"),
-                        uplot.Series(label="clearance [mm]", stroke="#c0392b", width=1.5)),
+                data=(np.zeros(2), np.zeros(2), np.zeros(2)),
+                series=plot_series(0),
+                scales={"x": uplot.Scale(time=False)},
+                axes=(uplot.Axis(label="t [s]"), uplot.Axis(label="clearance [mm]")),
                 title="Clearance over time", aspect=1.6, visible=False,
             )  # fmt: skip
+            self._curve: tuple[np.ndarray, np.ndarray] | None = None
+            self._cursor = -1  # index of the curve sample the dot is on
         self.load_button.on_click(self._on_load)
         self.time.on_update(self._on_time)
         self.play.on_click(lambda _e: self.start())
@@ -141,7 +158,8 @@ class TrajectoryPlayer:
                 if fc else "**No collision** along the trajectory"
             )  # fmt: skip
             self.status.content = "  \n".join(report_lines(rep))
-            self.plot.data = clearance_curve(rep)
+            self._curve = clearance_curve(rep)
+            self._cursor = -1
             self.plot.visible = True
         self.seek(t0)
         return rep
@@ -157,7 +175,25 @@ class TrajectoryPlayer:
             self.time.value = self.t  # type: ignore[misc]
         finally:
             self._seeking.on = False
-        return self.view.set_pose(tr.configuration(self.t))
+        summary = self.view.set_pose(tr.configuration(self.t))
+        self._move_cursor(self.t)
+        return summary
+
+    def _move_cursor(self, t: float) -> None:
+        """Put the plot's dot on the curve sample nearest t (sent only when it moves)."""
+        if self._curve is None:
+            return
+        ts, cs = self._curve
+        k = int(np.clip(np.searchsorted(ts, t), 0, len(ts) - 1))
+        if k > 0 and t - ts[k - 1] < ts[k] - t:
+            k -= 1
+        if k == self._cursor:
+            return
+        with self.view.server.atomic():
+            if self._cursor < 0:  # first show of this curve
+                self.plot.data = (ts, cs, cs)
+            self.plot.series = plot_series(k)
+        self._cursor = k
 
     def seek_first_collision(self):
         """Jump to the first colliding sample (None if the motion is free)."""
