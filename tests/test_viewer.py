@@ -27,7 +27,7 @@ from kinematics.tripod import frame1_transform
 from viewer import palette
 from viewer.cell_view import CellView
 from viewer.gui import SCENE_POSE, slider_label
-from viewer.layers_view import MAX_POINTS, display_points
+from viewer.layers_view import run_boxes
 from viewer.poses import matrix_from_wxyz
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -374,12 +374,30 @@ def test_recompute_failure_is_shown(view, monkeypatch):
     assert "Recompute failed" in view.layers.status.content and "boom" in view.layers.status.content
 
 
-def test_large_layers_are_subsampled():
-    big = _layer("tripod_workspace", "frame1", (0, 0, 0), n=10)  # 1000 voxels
-    inner, bound, total = display_points(big, limit=100)
-    assert total == 1000 and len(inner) + len(bound) == 100
-    assert len(inner) == 50 and len(bound) == 50
-    assert display_points(big)[2] == 1000 and MAX_POINTS >= 100_000
+def test_layers_are_drawn_whole_as_z_run_boxes(view):
+    """Every voxel is drawn: the boxes (one per z run) cover exactly the voxel cubes, and
+    the legend's count is the number drawn."""
+    rng = np.random.default_rng(5)
+    d = 0.005
+    pts = rng.integers(-15, 15, (4000, 3)) * d
+    vox = VoxelSet.from_points(pts, d, frame="frame1")
+    centres, sizes = run_boxes(vox)
+    assert len(centres) == vox.n_runs < vox.count
+    assert np.prod(sizes, axis=1).sum() == pytest.approx(vox.count * d**3)
+    c = vox.to_points()  # every voxel centre is inside exactly one box
+    inside = (np.abs(c[:, None, :] - centres[None]) <= sizes[None] / 2 + 1e-9).all(-1)
+    assert (inside.sum(1) == 1).all()
+    # the empty set (a layer part with no voxel) draws no box
+    assert len(run_boxes(VoxelSet.empty(d))[0]) == 0
+    big = Layer("tripod_workspace", "frame1", vox, VoxelSet.empty(d, frame="frame1"), {})
+    view.attach_layer(big, visible=True)
+    inner, boundary = view.layers.clouds["tripod_workspace"]
+    assert len(inner.batched_positions) == vox.n_runs and len(boundary.batched_positions) == 0
+    assert np.allclose(inner.batched_scales, sizes, atol=1e-7)
+    assert view.layers.shown["tripod_workspace"] == (vox.count, vox.n_runs)
+    assert f"{vox.count:,} + 0 voxels of 5 mm, all drawn as {vox.n_runs:,}" in (
+        view.layers.legend.content
+    )
 
 
 # ----------------------------------------------------------------------------- CLI

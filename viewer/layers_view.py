@@ -1,9 +1,11 @@
-"""Covering layers in the viewer: one point cloud per layer part (inner, boundary) under the
+"""Covering layers in the viewer: one batched mesh per layer part (inner, boundary) under the
 node of the layer's frame, a visibility toggle per layer (all off at start), a legend, the
 list of missing / stale / damaged files, and a Recompute button with a progress bar.
 
-Loading never blocks start-up for long: :meth:`LayersView.load` can run in a thread. Clouds
-above :data:`MAX_POINTS` points are subsampled for display (the legend says so).
+Every voxel is drawn: each maximal z run of voxels is one box δ × δ × (run length)·δ
+(:func:`run_boxes`), instances of one cube mesh — e.g. 769 k voxels of the swept area are
+48 k boxes. Loading never blocks start-up for long: :meth:`LayersView.load` can run in a
+thread.
 """
 
 from __future__ import annotations
@@ -25,25 +27,26 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: Most points drawn per layer (inner + boundary together).
-MAX_POINTS = 300_000
 _PARENT = {"frame1": "/frame1", "frame0": "", "serial": "/serial_frame"}
+_CUBE_VERTS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5)
+                        for z in (-0.5, 0.5)], dtype=np.float32)  # fmt: skip
+_CUBE_FACES = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                        [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]],
+                       dtype=np.uint32)  # fmt: skip
 
 
-def display_points(layer: Layer, limit: int = MAX_POINTS, seed: int = 0):
-    """(inner (n, 3), boundary (m, 3), total) voxel centres [m], subsampled together to at
-    most ``limit`` points (same fraction of each part, fixed seed)."""
-    parts = [layer.inner.to_points(), layer.boundary.to_points()]
-    total = sum(len(p) for p in parts)
-    if total <= limit:
-        return parts[0], parts[1], total
-    rng = np.random.default_rng(seed)
-    frac = limit / total
-    out = []
-    for p in parts:
-        k = int(round(len(p) * frac))
-        out.append(p[np.sort(rng.choice(len(p), size=k, replace=False))] if k else p[:0])
-    return out[0], out[1], total
+def run_boxes(vox) -> tuple[np.ndarray, np.ndarray]:
+    """Every voxel of ``vox``, merged along z: one box per maximal z run.
+
+    Returns (centres (n_runs, 3), sizes (n_runs, 3)) [m]: box r spans voxels k0..k1 of its
+    (i, j) column, size (δ, δ, (k1 - k0 + 1)·δ) — together exactly the voxel cubes."""
+    d = vox.delta
+    if vox.is_empty:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    t = vox.runs_table().astype(np.float64)  # [i, j, k0, k1]
+    centres = np.column_stack([t[:, 0], t[:, 1], 0.5 * (t[:, 2] + t[:, 3])]) * d
+    sizes = np.column_stack([np.full(len(t), d), np.full(len(t), d), (t[:, 3] - t[:, 2] + 1) * d])
+    return centres, sizes
 
 
 def problem_kind(reason: str) -> str:
@@ -61,7 +64,8 @@ class LayersView:
     Attributes:
         layers: name -> attached Layer.
         problems: name -> why it is not shown (missing / stale / damaged file, or error).
-        clouds: name -> (inner cloud, boundary cloud) handles.
+        clouds: name -> (inner, boundary) batched-mesh handles.
+        shown: name -> (voxels drawn, boxes drawn).
         toggles: name -> visibility checkbox.
         legend (html), status (markdown), recompute (button), progress (progress bar).
     """
@@ -72,7 +76,7 @@ class LayersView:
         self.layers: dict[str, Layer] = {}
         self.problems: dict[str, str] = {}
         self.clouds: dict[str, tuple] = {}
-        self.shown: dict[str, tuple[int, int]] = {}  # drawn points, total voxels
+        self.shown: dict[str, tuple[int, int]] = {}  # voxels drawn, boxes drawn
         self.toggles: dict = {}
         self._meshes: dict[str, dict] = {}  # name -> export surfaces (visible_meshes)
         self.note = ""  # transient status line (loading, progress message, errors)
@@ -111,14 +115,14 @@ class LayersView:
         if self._gui is None:
             return
         rows = []
-        for name, (n_drawn, total) in self.shown.items():
+        for name, (_voxels, n_boxes) in self.shown.items():
             inner, bound = palette.layer_colors(name)
             lay = self.layers[name]
-            sub = f" — showing {n_drawn:,} of {total:,} points" if n_drawn < total else ""
             rows.append(
                 f"<div>{_swatch(inner)} inner {_swatch(bound)} boundary &nbsp;<b>{name}</b> "
-                f"({lay.inner.count:,} + {lay.boundary.count:,} voxels, "
-                f"δ = {lay.delta * 1e3:g} mm, {lay.frame}){sub}</div>"
+                f"({lay.inner.count:,} + {lay.boundary.count:,} voxels of "
+                f"{lay.delta * 1e3:g} mm, all drawn as {n_boxes:,} z-run boxes; "
+                f"{lay.frame})</div>"
             )
         self.legend.content = (
             "<div style='font-size:0.8em'>" + "".join(rows) + "</div>" if rows else ""
@@ -171,7 +175,6 @@ class LayersView:
         """Draw ``layer`` (replacing a layer of the same name) under its frame's node."""
         if layer.frame not in _PARENT:
             raise ValueError(f"layer {layer.name!r}: unknown frame {layer.frame!r}")
-        inner_pts, bound_pts, total = display_points(layer)
         scene = self.view.server.scene
         inner_rgb, bound_rgb = palette.layer_colors(layer.name)
         base = f"{_PARENT[layer.frame]}/layers/{layer.name}"
@@ -179,18 +182,21 @@ class LayersView:
             for h in self.clouds.pop(layer.name, ()):
                 h.remove()
             self._meshes.pop(layer.name, None)
-            clouds = tuple(
-                scene.add_point_cloud(
-                    f"{base}/{part}", pts.astype(np.float32), rgb,
-                    point_size=float(layer.delta), point_shape="square",
-                    precision="float32", visible=visible,
-                )  # fmt: skip
-                for part, pts, rgb in (("inner", inner_pts, inner_rgb),
-                                       ("boundary", bound_pts, bound_rgb))
-            )  # fmt: skip
-            self.clouds[layer.name] = clouds
+            handles, boxes = [], 0
+            for part, vox, rgb in (("inner", layer.inner, inner_rgb),
+                                   ("boundary", layer.boundary, bound_rgb)):  # fmt: skip
+                centres, sizes = run_boxes(vox)
+                boxes += len(centres)
+                handles.append(scene.add_batched_meshes_simple(
+                    f"{base}/{part}", _CUBE_VERTS, _CUBE_FACES,
+                    batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(centres), 1)),
+                    batched_positions=centres.astype(np.float32),
+                    batched_scales=sizes.astype(np.float32), batched_colors=rgb,
+                    lod="off", cast_shadow=False, receive_shadow=False, visible=visible,
+                ))  # fmt: skip
+            self.clouds[layer.name] = tuple(handles)
             self.layers[layer.name] = layer
-            self.shown[layer.name] = (len(inner_pts) + len(bound_pts), total)
+            self.shown[layer.name] = (layer.inner.count + layer.boundary.count, boxes)
             self.problems.pop(layer.name, None)
             if self._gui is not None and layer.name not in self.toggles:
                 with self._folder:
@@ -198,9 +204,6 @@ class LayersView:
             if layer.name in self.toggles:
                 self.toggles[layer.name].value = visible
             self._refresh()
-        if total > len(inner_pts) + len(bound_pts):
-            log.info("layer %s: drawing %d of %d voxels", layer.name,
-                     len(inner_pts) + len(bound_pts), total)  # fmt: skip
 
     def visible_meshes(self) -> dict[str, tuple[Layer, dict[str, tuple[Any, tuple]]]]:
         """name -> (layer, {"inner" | "boundary": (trimesh surface [m, layer frame], rgb)})
