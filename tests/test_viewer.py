@@ -564,3 +564,19 @@ def test_exports_include_visible_layers_and_never_overwrite(scene, layers_dir, t
         assert f"**{newest.name}**" in view.gui.export_status.content
     finally:
         view.close()
+
+
+def test_clicking_a_body_shows_its_name(view):
+    from kinematics.interference import link_segments
+
+    a, b = link_segments(view.model, view.config.as_array())[0][LINK_NAMES.index("serial2")]
+    mid = 0.5 * (a + b)
+    eye = mid + np.array([0.0, -1.0, 0.3])
+    view.pick("serial2", eye, mid - eye)  # what a click on the link in the browser calls
+    lab = view.picked_label
+    assert lab.visible and lab.text == "serial2"
+    assert np.linalg.norm(lab.position - mid) < 0.05
+    view.pick("serial2", eye, mid - eye)  # a second click hides it
+    assert not lab.visible
+    view.pick("turntable", eye, mid - eye)
+    assert lab.visible and lab.text == "turntable"

@@ -80,6 +80,11 @@ CAMERA_PRESETS = {
 }
 
 
+def body_title(body: str) -> str:
+    """A body's name as shown on a click: 'leg3', 'serial1', 'turntable', 'obstacle wall'."""
+    return body.replace("obstacle:", "obstacle ")
+
+
 @dataclass
 class Part:
     """One displayed solid: its manifold3d geometry, viser handle and parent frame."""
@@ -446,6 +451,12 @@ class CellView:
         self.clearance_ends = [
             sc.add_icosphere(f"/clearance/{k}", radius=r, color=palette.CLEARANCE) for k in "ab"
         ]
+        # a clicked body shows its name next to the pointer (viser 1.1 has no hover events)
+        self.picked_label = sc.add_label("/picked", "", anchor="bottom-center", visible=False)
+        self.picked: str | None = None
+        for body, parts in self.bodies.items():
+            for part in parts:
+                part.handle.on_click(self._pick_callback(body))
         self._set_camera(seg0)
         # parts posed every update, in the row order of _pose_links
         self._moving = [p for name in LINK_NAMES for p in self.bodies[name]]
@@ -495,6 +506,32 @@ class CellView:
         size = float(np.linalg.norm(hi - lo))
         view_dir = np.array(CAMERA_PRESETS[preset], dtype=np.float64)
         return centre + 0.95 * size * view_dir / np.linalg.norm(view_dir), centre
+
+    def _pick_callback(self, body: str):
+        def cb(event) -> None:
+            self.pick(body, event.ray_origin, event.ray_direction)
+
+        return cb
+
+    def pick(self, body: str, ray_origin, ray_direction) -> None:
+        """Show ``body``'s name where the pointer ray passes nearest to the body's centre
+        (a click in the browser calls this; a second click on it hides the name)."""
+        if body == self.picked and self.picked_label.visible:
+            self.picked_label.visible = False
+            return
+        part = self.bodies[body][0]
+        h = part.handle
+        T = self._frame_T[part.frame] @ transform(h.wxyz, h.position)
+        verts = meshes.mesh_arrays(part.solid)[0]
+        centre = T[:3, :3] @ (0.5 * (verts.min(0) + verts.max(0))) + T[:3, 3]
+        o = np.asarray(ray_origin, float)
+        d = np.asarray(ray_direction, float)
+        d /= np.linalg.norm(d)
+        with self.server.atomic():
+            self.picked_label.text = body_title(body)
+            self.picked_label.position = o + max(float((centre - o) @ d), 0.0) * d
+            self.picked_label.visible = True
+        self.picked = body
 
     def set_camera(self, preset: str, client=None) -> None:
         """Move the camera of ``client`` (default: every connected client) to a preset."""
