@@ -310,7 +310,14 @@ def test_layers_load_toggle_and_report_missing(scene, layers_dir, tmp_path):
         # clouds hang from the frame of their layer: they move with φ / the placement
         assert lv.clouds["tripod_workspace"][0].name.startswith("/frame1/layers/")
         assert lv.clouds["serial_workspace"][1].name.startswith("/serial_frame/layers/")
-        assert "tripod_workspace" in lv.legend.content and "boundary" in lv.legend.content
+        row = lv.rows["tripod_workspace"].content  # its legend line, under its toggle
+        lay = lv.layers["tripod_workspace"]
+        assert f"{lay.inner.count:,} inner" in row and "boundary · 5 mm" in row
+        assert lv.rows["tripod_area"].content == ""  # not loaded: no line
+        lv.opacity.value = 40
+        assert all(h.opacity == pytest.approx(0.4) for hs in lv.clouds.values() for h in hs)
+        lv.opacity.value = 100
+        assert all(h.opacity is None for hs in lv.clouds.values() for h in hs)
         # --once style summary names them
         from viewer.app import once_summary
 
@@ -395,9 +402,8 @@ def test_layers_are_drawn_whole_as_z_run_boxes(view):
     assert len(inner.batched_positions) == vox.n_runs and len(boundary.batched_positions) == 0
     assert np.allclose(inner.batched_scales, sizes, atol=1e-7)
     assert view.layers.shown["tripod_workspace"] == (vox.count, vox.n_runs)
-    assert f"{vox.count:,} + 0 voxels of 5 mm, all drawn as {vox.n_runs:,}" in (
-        view.layers.legend.content
-    )
+    assert f"{vox.count:,} inner" in view.layers.rows["tripod_workspace"].content
+    assert f"{vox.n_runs:,} boxes" in view.layers.rows["tripod_workspace"].content
 
 
 # ----------------------------------------------------------------------------- CLI

@@ -67,7 +67,9 @@ class LayersView:
         clouds: name -> (inner, boundary) batched-mesh handles.
         shown: name -> (voxels drawn, boxes drawn).
         toggles: name -> visibility checkbox.
-        legend (html), status (markdown), recompute (button), progress (progress bar).
+        rows: name -> its legend line (html, under its toggle); opacity: slider [%];
+        legend (html, layers with no toggle), status (markdown), recompute (button),
+        progress (progress bar).
     """
 
     def __init__(self, view: CellView, directory: str | Path | None = None) -> None:
@@ -78,6 +80,8 @@ class LayersView:
         self.clouds: dict[str, tuple] = {}
         self.shown: dict[str, tuple[int, int]] = {}  # voxels drawn, boxes drawn
         self.toggles: dict = {}
+        self.rows: dict = {}  # name -> legend line (html) under its toggle
+        self._opacity: float | None = None
         self._meshes: dict[str, dict] = {}  # name -> export surfaces (visible_meshes)
         self.note = ""  # transient status line (loading, progress message, errors)
         self._lock = threading.RLock()
@@ -91,9 +95,12 @@ class LayersView:
     def build_panel(self, gui, folder) -> None:
         """Add the layer controls (call inside ``folder``)."""
         self._gui, self._folder = gui, folder
+        self.opacity = gui.add_slider("Layer opacity [%]", min=10, max=100, step=5,
+                                      initial_value=100)  # fmt: skip
+        self.opacity.on_update(lambda e: self.set_opacity(float(e.target.value) / 100.0))
         for name in LAYERS:
             self._add_toggle(name)
-        self.legend = gui.add_html("")
+        self.legend = gui.add_html("")  # layers attached under names not in LAYERS
         self.status = gui.add_markdown("")
         self.recompute = gui.add_button("Recompute missing layers", disabled=True)
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
@@ -109,24 +116,41 @@ class LayersView:
             self.set_visible(name, bool(event.target.value))
 
         self.toggles[name] = cb
+        self.rows[name] = self._gui.add_html("")  # its legend line, right under it
+
+    def legend_row(self, name: str) -> str:
+        """One line: swatches, voxel counts and size [mm], boxes drawn, frame."""
+        if name not in self.shown:
+            return ""
+        inner, bound = palette.layer_colors(name)
+        lay = self.layers[name]
+        return (
+            f"<div style='font-size:0.75em;white-space:nowrap;overflow:hidden;"
+            f"text-overflow:ellipsis'>{_swatch(inner)} {lay.inner.count:,} inner "
+            f"{_swatch(bound)} {lay.boundary.count:,} boundary · {lay.delta * 1e3:g} mm · "
+            f"{self.shown[name][1]:,} boxes · {lay.frame}</div>"
+        )
+
+    def set_opacity(self, opacity: float) -> None:
+        """Opacity (0-1] of every layer's boxes (1: opaque)."""
+        with self._lock:
+            self._opacity = None if opacity >= 1.0 else float(opacity)
+            for handles in self.clouds.values():
+                for h in handles:
+                    h.opacity = self._opacity
 
     def _refresh(self) -> None:
         """Rewrite legend, status and button state."""
         if self._gui is None:
             return
-        rows = []
-        for name, (_voxels, n_boxes) in self.shown.items():
-            inner, bound = palette.layer_colors(name)
-            lay = self.layers[name]
-            rows.append(
-                f"<div>{_swatch(inner)} inner {_swatch(bound)} boundary &nbsp;<b>{name}</b> "
-                f"({lay.inner.count:,} + {lay.boundary.count:,} voxels of "
-                f"{lay.delta * 1e3:g} mm, all drawn as {n_boxes:,} z-run boxes; "
-                f"{lay.frame})</div>"
-            )
-        self.legend.content = (
-            "<div style='font-size:0.8em'>" + "".join(rows) + "</div>" if rows else ""
-        )
+        for name, row in self.rows.items():
+            text = self.legend_row(name)
+            if row.content != text:
+                row.content = text
+        self.legend.content = "".join(
+            f"<div style='font-size:0.75em'><b>{name}</b>: {self.legend_row(name)}</div>"
+            for name in self.shown if name not in self.rows
+        )  # fmt: skip
         lines = []
         by_kind: dict[str, list[str]] = {}
         for name, reason in sorted(self.problems.items()):
@@ -193,6 +217,7 @@ class LayersView:
                     batched_positions=centres.astype(np.float32),
                     batched_scales=sizes.astype(np.float32), batched_colors=rgb,
                     lod="off", cast_shadow=False, receive_shadow=False, visible=visible,
+                    opacity=self._opacity,
                 ))  # fmt: skip
             self.clouds[layer.name] = tuple(handles)
             self.layers[layer.name] = layer
