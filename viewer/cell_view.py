@@ -23,9 +23,13 @@ Scene graph (names)::
     /links/<link>                   capsules posed every update from link_segments
     /links/leg<i>_outer, _inner     the telescoping legs (see viewer.meshes)
     /platform_plate                 the moving platform
-    /clearance/{line,a,b}           the two closest points of the least-clearance pair
+    /frame1/turntable_outline       red wire box, shown while the turntable collides
+    /clearance/{line,screen_line,a,b,label}  the least-clearance pair's closest points
+    /picked                         the name of the last clicked body
+    /placement_map/...              the placement map and the current placement (marker)
 
-Updates send only poses, colours, visibility and text — geometry is sent once.
+Updates send only poses (and the axial scale of stretched legs), colours, opacity,
+visibility and text — geometry is sent once.
 
 Extending (trajectory player, placement map): add a GUI folder with
 ``view.server.gui.add_folder(...)``, drive the pose with :meth:`CellView.set_pose` from a
