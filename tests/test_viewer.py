@@ -32,7 +32,7 @@ from kinematics.tripod import frame1_transform
 from viewer import palette
 from viewer.cell_view import CellView
 from viewer.gui import SCENE_POSE, slider_label
-from viewer.layers_view import MAX_POINTS, display_points, problem_detail, problem_kind
+from viewer.layers_view import problem_detail, problem_kind, run_boxes
 from viewer.poses import matrix_from_wxyz
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -95,6 +95,12 @@ def test_section8_poses_from_dropdown(view, scene, index):
     elif named.expect == "turntable":
         assert "turntable" in red_bodies(view) and red_bodies(view) & serial
         assert any("turntable" in n for n in expected_pairs)
+        # see-through and outlined, not a red slab hiding the arm
+        assert view.bodies["turntable"][0].handle.opacity == palette.COLLIDING_OPACITY
+        assert view.outlines["turntable"].visible
+    if named.expect != "turntable":
+        assert view.bodies["turntable"][0].handle.opacity is None
+        assert not view.outlines["turntable"].visible
     # clearance marker between the kernel's closest points
     a, b = rep.closest[imin]
     line = view.clearance_line
@@ -102,6 +108,11 @@ def test_section8_poses_from_dropdown(view, scene, index):
     assert line.scale[2] == pytest.approx(max(np.linalg.norm(b - a), 1e-6))
     assert np.allclose(matrix_from_wxyz(line.wxyz) @ [0, 0, line.scale[2]], b - a, atol=1e-6)
     assert np.allclose([e.position for e in view.clearance_ends], rep.closest[imin])
+    screen = view.clearance_screen_line
+    assert np.allclose(screen.position, a) and np.allclose(screen.wxyz, line.wxyz)
+    assert screen.scale[2] == line.scale[2]
+    assert view.clearance_label.text == f"{rep.clearance[imin] / MM:.1f} mm"
+    assert np.allclose(view.clearance_label.position, 0.5 * (a + b))
 
 
 def test_obstacle_turns_red(scene, tmp_path):
@@ -157,15 +168,24 @@ def test_unreachable_pose_is_explained(view, scene):
     assert "cannot take this pose" in status
     assert "> l_max = 600 mm" in status
     assert "761.6" in view.gui.readout.content
-    # over-long legs are amber; the telescope shows a gap between tube and rod
+    # over-long legs are amber and drawn as one strained leg: both parts stretched along
+    # the axis to meet at its middle (no gap, no floating pieces)
+    from kinematics.interference import link_segments
+
+    d, e = link_segments(view.model, view.config.as_array())[0][0]
     assert tuple(view.bodies["leg1"][0].handle.color) == palette.LIMIT
-    outer, inner = (p.handle.position for p in view.bodies["leg1"])
-    assert np.linalg.norm(inner - outer) > view.leg_part_length + 1e-3
+    outer, inner = (p.handle for p in view.bodies["leg1"])
+    stretch = np.linalg.norm(e - d) / (2 * view.leg_part_length)
+    assert stretch > 1.2 and outer.scale[2] == inner.scale[2] == pytest.approx(stretch)
+    tip = outer.position + matrix_from_wxyz(outer.wxyz) @ [0, 0, view.leg_part_length * stretch]
+    assert np.allclose(outer.position, d) and np.allclose(tip, 0.5 * (d + e))
+    assert np.allclose(inner.position, 0.5 * (d + e))
     s = view.last
     assert not s.limits_ok and s.legs.max() > scene.tripod.leg_max
     # and back to a reachable pose
     view.gui.sliders["z"].value = 500.0
     assert "Tripod limits: ok" in view.gui.status.content
+    assert outer.scale[2] == inner.scale[2] == 1.0
 
 
 def test_undefined_kinematics_do_not_break_the_view(view):
@@ -333,7 +353,14 @@ def test_layers_load_toggle_and_report_missing(scene, layers_dir, tmp_path):
         # clouds hang from the frame of their layer: they move with φ / the placement
         assert lv.clouds["tripod_workspace"][0].name.startswith("/frame1/layers/")
         assert lv.clouds["serial_workspace"][1].name.startswith("/serial_frame/layers/")
-        assert "tripod_workspace" in lv.legend.content and "boundary" in lv.legend.content
+        row = lv.rows["tripod_workspace"].content  # its legend line, under its toggle
+        lay = lv.layers["tripod_workspace"]
+        assert f"{lay.inner.count:,} inner" in row and "boundary · 5 mm" in row
+        assert lv.rows["tripod_area"].content == ""  # not loaded: no line
+        lv.opacity.value = 40
+        assert all(h.opacity == pytest.approx(0.4) for hs in lv.clouds.values() for h in hs)
+        lv.opacity.value = 100
+        assert all(h.opacity is None for hs in lv.clouds.values() for h in hs)
         # --once style summary names them
         from viewer.app import once_summary
 
@@ -477,12 +504,29 @@ def test_recompute_failure_is_shown(view, monkeypatch):
     assert "Recompute failed" in view.layers.status.content and "boom" in view.layers.status.content
 
 
-def test_large_layers_are_subsampled():
-    big = _layer("tripod_workspace", "frame1", (0, 0, 0), n=10)  # 1000 voxels
-    inner, bound, total = display_points(big, limit=100)
-    assert total == 1000 and len(inner) + len(bound) == 100
-    assert len(inner) == 50 and len(bound) == 50
-    assert display_points(big)[2] == 1000 and MAX_POINTS >= 100_000
+def test_layers_are_drawn_whole_as_z_run_boxes(view):
+    """Every voxel is drawn: the boxes (one per z run) cover exactly the voxel cubes, and
+    the legend's count is the number drawn."""
+    rng = np.random.default_rng(5)
+    d = 0.005
+    pts = rng.integers(-15, 15, (4000, 3)) * d
+    vox = VoxelSet.from_points(pts, d, frame="frame1")
+    centres, sizes = run_boxes(vox)
+    assert len(centres) == vox.n_runs < vox.count
+    assert np.prod(sizes, axis=1).sum() == pytest.approx(vox.count * d**3)
+    c = vox.to_points()  # every voxel centre is inside exactly one box
+    inside = (np.abs(c[:, None, :] - centres[None]) <= sizes[None] / 2 + 1e-9).all(-1)
+    assert (inside.sum(1) == 1).all()
+    # the empty set (a layer part with no voxel) draws no box
+    assert len(run_boxes(VoxelSet.empty(d))[0]) == 0
+    big = Layer("tripod_workspace", "frame1", vox, VoxelSet.empty(d, frame="frame1"), {})
+    view.attach_layer(big, visible=True)
+    inner, boundary = view.layers.clouds["tripod_workspace"]
+    assert len(inner.batched_positions) == vox.n_runs and len(boundary.batched_positions) == 0
+    assert np.allclose(inner.batched_scales, sizes, atol=1e-7)
+    assert view.layers.shown["tripod_workspace"] == (vox.count, vox.n_runs)
+    assert f"{vox.count:,} inner" in view.layers.rows["tripod_workspace"].content
+    assert f"{vox.n_runs:,} boxes" in view.layers.rows["tripod_workspace"].content
 
 
 # ----------------------------------------------------------------------------- CLI
@@ -549,3 +593,119 @@ def test_only_collisions_are_red():
     assert others and not any(reddish(c) for c in others)
     for name in LAYERS:
         assert name in palette.LAYERS, f"no colours for layer {name}"
+
+
+def test_late_slider_callback_applies_the_newest_values_and_writes_no_slider(view):
+    """viser stores a browser's slider value, then runs the callback in a thread pool: a
+    burst's callbacks may run late and out of order. Any of them must apply the values
+    the sliders hold *now*, and never write a slider back (that overwrote newer input)."""
+    s = view.gui.sliders
+    sent = []
+    for h in s.values():  # record every value the server would send to the clients
+        h.on_update(lambda e: sent.append(e.target.label))
+    # two values arrive (stored by viser's event loop) before any callback has run
+    s["theta2"]._impl.value = 44.0
+    s["lam"]._impl.value = 123.0
+    before = {f: h.value for f, h in s.items()}
+    s["theta2"]._impl.update_cb[0](types.SimpleNamespace(client_id=None, target=s["theta2"]))
+    c = view.config
+    assert to_edge_units("theta2", c.theta2) == pytest.approx(44.0)
+    assert to_edge_units("lam", c.lam) == pytest.approx(123.0)
+    assert {f: h.value for f, h in s.items()} == before and not sent
+    assert view.last.config == c and "θ2 44°" in view.gui.readout.content
+    # the older callback of the same burst, running last, changes nothing
+    n = len(view._listeners)
+    assert view.follow_sliders() is None and len(view._listeners) == n
+    # untouched fields keep their exact SI value (not the slider's rounded one)
+    assert c.phi == view.home.phi and c.z == view.home.z
+
+
+def test_named_pose_re_picked_after_a_slider_move_and_custom(view, scene):
+    """The dropdown says "(custom)" once a slider leaves a named pose, so picking the
+    same pose again is a change and re-applies it; back on the pose's values it names it."""
+    from viewer.gui import CUSTOM
+
+    name = scene.poses[0].name
+    view.gui.poses.value = name
+    assert view.config == scene.poses[0].config and view.gui.poses.value == name
+    view.gui.sliders["theta2"].value += 1.0
+    assert view.gui.poses.value == CUSTOM and view.config != scene.poses[0].config
+    view.gui.poses.value = name  # the same pose again
+    assert view.config == scene.poses[0].config and view.gui.poses.value == name
+    assert view.gui.sliders["theta2"].value == pytest.approx(
+        to_edge_units("theta2", scene.poses[0].config.theta2)
+    )
+    # back onto the pose by a slider: named again (compared in the sliders' rounding)
+    view.gui.sliders["lam"].value += 0.5
+    assert view.gui.poses.value == CUSTOM
+    view.gui.sliders["lam"].value -= 0.5
+    assert view.gui.poses.value == name
+    # choosing "(custom)" by hand goes nowhere and shows the real name again
+    view.gui.poses.value = CUSTOM
+    assert view.gui.poses.value == name and view.config == scene.poses[0].config
+    view.reset()
+    assert view.gui.poses.value == view.gui.pose_name(view.home)
+
+
+def test_camera_presets_frame_the_cell(view):
+    from viewer.cell_view import CAMERA_PRESETS
+
+    seen = {}
+    for name in CAMERA_PRESETS:
+        pos, at = view.camera_pose(name)
+        d = (pos - at) / np.linalg.norm(pos - at)
+        seen[name] = d
+        assert np.linalg.norm(pos - at) > 0.5  # metres: outside a cell about a metre across
+    assert seen["top"][2] > 0.97 and abs(seen["front"][0]) > 0.99 and abs(seen["side"][1]) > 0.99
+    assert view.gui.cameras.options == ("Fit", "Top", "Front", "Side")
+    view.set_camera("top")  # no client connected: nothing to move, no error
+    with pytest.raises(ValueError, match="camera preset"):
+        view.camera_pose("bottom")
+
+
+def test_exports_include_visible_layers_and_never_overwrite(scene, layers_dir, tmp_path):
+    view = CellView(scene, port=0, out_dir=tmp_path / "out", layers_dir=layers_dir,
+                    background_layers=False)  # fmt: skip
+    try:
+        view.layers.set_visible("tripod_workspace", True)  # serial_workspace stays hidden
+        paths = [view.export_glb() for _ in range(3)]  # same second: three files
+        assert len(set(paths)) == 3 and all(p.stat().st_size > 1000 for p in paths)
+        g = trimesh.load(paths[-1])
+        names = set(g.geometry)
+        assert {"layers_tripod_workspace_inner", "layers_tripod_workspace_boundary"} <= names
+        assert not any("serial_workspace" in n for n in names)
+        inner = g.geometry["layers_tripod_workspace_inner"]
+        lay = view.layers.layers["tripod_workspace"]
+        assert inner.volume == pytest.approx(lay.inner.count * lay.delta**3, rel=1e-3)
+        colours = tuple(inner.visual.face_colors[0][:3])
+        assert colours == palette.layer_colors("tripod_workspace")[0]
+        # in frame 0: the layer's voxel centres moved by frame 1's pose
+        rot, t = frame1_transform(view.config.phi, scene.tripod.base_offset_x,
+                                  scene.tripod.base_offset_y)  # fmt: skip
+        c = lay.inner.to_points() @ rot.T + t
+        assert np.allclose(np.asarray(inner.bounds).mean(0), 0.5 * (c.min(0) + c.max(0)),
+                           atol=lay.delta)  # fmt: skip
+        stl = trimesh.load(view.export_stl())
+        assert len(stl.faces) == sum(len(m.faces) for m in g.geometry.values())
+        # the notice names the whole file
+        view.gui.export_stl.value = True
+        newest = max((view.out_dir).glob("*.stl"), key=lambda p: p.stat().st_mtime_ns)
+        assert f"**{newest.name}**" in view.gui.export_status.content
+    finally:
+        view.close()
+
+
+def test_clicking_a_body_shows_its_name(view):
+    from kinematics.interference import link_segments
+
+    a, b = link_segments(view.model, view.config.as_array())[0][LINK_NAMES.index("serial2")]
+    mid = 0.5 * (a + b)
+    eye = mid + np.array([0.0, -1.0, 0.3])
+    view.pick("serial2", eye, mid - eye)  # what a click on the link in the browser calls
+    lab = view.picked_label
+    assert lab.visible and lab.text == "serial2"
+    assert np.linalg.norm(lab.position - mid) < 0.05
+    view.pick("serial2", eye, mid - eye)  # a second click hides it
+    assert not lab.visible
+    view.pick("turntable", eye, mid - eye)
+    assert lab.visible and lab.text == "turntable"

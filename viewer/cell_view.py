@@ -23,9 +23,13 @@ Scene graph (names)::
     /links/<link>                   capsules posed every update from link_segments
     /links/leg<i>_outer, _inner     the telescoping legs (see viewer.meshes)
     /platform_plate                 the moving platform
-    /clearance/{line,a,b}           the two closest points of the least-clearance pair
+    /frame1/turntable_outline       red wire box, shown while the turntable collides
+    /clearance/{line,screen_line,a,b,label}  the least-clearance pair's closest points
+    /picked                         the name of the last clicked body
+    /placement_map/...              the placement map and the current placement (marker)
 
-Updates send only poses, colours, visibility and text — geometry is sent once.
+Updates send only poses (and the axial scale of stretched legs), colours, opacity,
+visibility and text — geometry is sent once.
 
 Extending (trajectory player, placement map): add a GUI folder with
 ``view.server.gui.add_folder(...)``, drive the pose with :meth:`CellView.set_pose` from a
@@ -55,14 +59,34 @@ from kinematics.serial import serial_frame_pose
 from kinematics.tripod import frame1_transform, tripod_points
 
 from . import export, meshes, palette
-from .poses import frame_from_points, transform, wxyz_from_matrix, wxyz_z_to
+from .poses import (
+    IDENTITY_WXYZ,
+    frame_from_points,
+    send_pose,
+    transform,
+    wxyz_from_matrix,
+    wxyz_z_to,
+)
 
 log = logging.getLogger(__name__)
 
 #: Frames a part (or a layer) can hang from; "world" = frame 0.
 FRAMES = ("world", "frame1", "serial")
 _FRAME_NODE = {"world": "", "frame1": "/frame1", "serial": "/serial_frame"}
+_LAYER_FRAME = {"frame0": "world", "frame1": "frame1", "serial": "serial"}  # layer -> FRAMES
 _N_LEGS = 3
+#: camera presets: name -> direction from the cell's centre to the camera (frame 0)
+CAMERA_PRESETS = {
+    "fit": (-0.75, -1.0, 0.55),
+    "top": (0.0, -0.2, 1.0),  # (a little off the vertical: the camera keeps +z up)
+    "front": (-1.0, 0.0, 0.0),
+    "side": (0.0, -1.0, 0.0),
+}
+
+
+def body_title(body: str) -> str:
+    """A body's name as shown on a click: 'leg3', 'serial1', 'turntable', 'obstacle wall'."""
+    return body.replace("obstacle:", "obstacle ")
 
 
 @dataclass
@@ -176,7 +200,9 @@ class CellView:
         self._lock = threading.RLock()
         self._listeners: list[Callable[[ViewSummary], None]] = []
         self._frame_T = {f: np.eye(4) for f in FRAMES}
-        self._frames_sent = False
+        self._frame_key: dict[str, tuple[float, ...]] = {}  # fields each frame was posed for
+        self._clearance_sent = np.full((2, 3), np.nan)
+        self._stretch_sent = np.ones(_N_LEGS)  # axial scale of each leg's two parts
         self._color_sent: dict[str, tuple[int, int, int]] = {}
         self.parts: dict[str, Part] = {}
         self.bodies: dict[str, list[Part]] = {}  # body name -> parts drawn for it
@@ -210,10 +236,11 @@ class CellView:
         **fields: float,
     ) -> ViewSummary:
         """Move to ``config`` (default: the current one) with ``fields`` replaced (SI),
-        sync the sliders and update. A pose outside the scene's ranges raises ConfigError
-        (naming the field, its unit and the range) and changes nothing, unless
-        ``range_check`` (default: the view's) is False."""
-        with self._lock:
+        sync the sliders and update (one atomic message batch: clients never see the
+        sliders of one pose with the links of another). A pose outside the scene's ranges
+        raises ConfigError (naming the field, its unit and the range) and changes nothing,
+        unless ``range_check`` (default: the view's) is False."""
+        with self._lock, self.server.atomic():
             cfg = config if config is not None else self.config
             if fields:
                 cfg = cfg.replace(**fields)
@@ -221,6 +248,21 @@ class CellView:
                 self.scene.check_pose(cfg)
             self.config = cfg
             self.gui.sync(cfg)
+            return self.update()
+
+    def follow_sliders(self) -> ViewSummary | None:
+        """Move to the pose the GUI sliders show (what a slider callback calls).
+
+        The sliders are read under the view's lock, *inside* the update: a burst of
+        browser input whose callbacks run late or out of order in viser's thread pool
+        always ends with the newest slider values applied. Nothing is written back to the
+        sliders (that would overwrite values the browser sent in the meantime). Returns
+        None when the sliders already show the current pose (a stale callback)."""
+        with self._lock:
+            cfg = self.gui.slider_config(self.config)
+            if cfg == self.config and self.last is not None:
+                return None
+            self.config = cfg
             return self.update()
 
     def set_named_pose(self, name: str | int) -> ViewSummary:
@@ -248,8 +290,11 @@ class CellView:
         self.layers.attach(layer, visible=visible)
 
     def update(self) -> ViewSummary:
-        """Interference, limits and link poses of the current configuration -> scene."""
-        with self._lock:
+        """Interference, limits and link poses of the current configuration -> scene.
+
+        Poses, colours and every listener's GUI text go out as one atomic batch (one
+        wake-up of viser's event loop; a client never shows half an update)."""
+        with self._lock, self.server.atomic():
             t0 = time.perf_counter()
             q = self.config.as_array()[None, :]
             # one pose: a single thread (waking numba's pool costs more than the work and
@@ -262,13 +307,12 @@ class CellView:
                 seg = link_segments(self.model, q)[0]
             finally:
                 numba.set_num_threads(threads)
-            with self.server.atomic():
-                self._pose_frames()
-                self._pose_links(seg)
-                red = self._colour(rep.colliding, int(lim.flags[0]))
-                imin = rep.min_index
-                if np.isfinite(rep.closest[imin]).all():
-                    self._mark_clearance(rep.closest[imin])
+            self._pose_frames()
+            self._pose_links(seg)
+            red = self._colour(rep.colliding, int(lim.flags[0]))
+            imin = rep.min_index
+            if np.isfinite(rep.closest[imin]).all():
+                self._mark_clearance(rep.closest[imin], float(rep.clearance[imin]))
             notes = tuple(lim.explain(0, self.scene.tripod))
             if not np.isfinite(seg).all():
                 c = self.config
@@ -394,9 +438,16 @@ class CellView:
         self._add_part("platform_plate", meshes.prism(e_xy, -t_plate / 2, t_plate / 2), "world",
                        palette.PLATE)  # fmt: skip
         lo, hi = scene.turntable.box_frame1()
-        self.bodies["turntable"] = [
-            self._add_part("turntable", meshes.box(lo, hi), "frame1", palette.TURNTABLE)
-        ]
+        table = meshes.box(lo, hi)
+        self.bodies["turntable"] = [self._add_part("turntable", table, "frame1", palette.TURNTABLE)]
+        # colliding, the turntable turns see-through red with a red wire outline (a solid
+        # red slab would hide the arm that hits it)
+        self.outlines: dict[str, viser.MeshHandle] = {}
+        verts, faces = meshes.mesh_arrays(table)
+        self.outlines["turntable"] = sc.add_mesh_simple(
+            "/frame1/turntable_outline", verts, faces, color=palette.COLLIDING, wireframe=True,
+            visible=False, cast_shadow=False,
+        )  # fmt: skip
         for b in scene.obstacles:
             part = self._add_part(f"obstacles/{b.name}", meshes.box(b.lo, b.hi), "world",
                                   palette.OBSTACLE)  # fmt: skip
@@ -409,14 +460,29 @@ class CellView:
             self._add_part("column", meshes.box((-w, -w, bottom), (w, w, top)), "serial",
                            palette.COLUMN)  # fmt: skip
         # least-clearance marker: a unit cylinder along +z, posed and stretched (scale z)
+        # (plus a line of constant screen width along it and a length label, so it stays
+        # visible when zoomed out)
         r = 0.25 * tp.link_diameter
-        verts, faces = meshes.mesh_arrays(meshes.rod(1.0, 0.2 * r, segments=12))
+        verts, faces = meshes.mesh_arrays(meshes.rod(1.0, 0.45 * r, segments=12))
         self.clearance_line = sc.add_mesh_simple(
             "/clearance/line", verts, faces, color=palette.CLEARANCE, cast_shadow=False
+        )
+        self.clearance_screen_line = sc.add_line_segments(
+            "/clearance/screen_line", np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]]),
+            palette.CLEARANCE, thickness=3.0, thickness_units="screen",
+        )  # fmt: skip
+        self.clearance_label = sc.add_label(
+            "/clearance/label", "", anchor="bottom-left", font_screen_scale=0.9
         )
         self.clearance_ends = [
             sc.add_icosphere(f"/clearance/{k}", radius=r, color=palette.CLEARANCE) for k in "ab"
         ]
+        # a clicked body shows its name next to the pointer (viser 1.1 has no hover events)
+        self.picked_label = sc.add_label("/picked", "", anchor="bottom-center", visible=False)
+        self.picked: str | None = None
+        for body, parts in self.bodies.items():
+            for part in parts:
+                part.handle.on_click(self._pick_callback(body))
         self._set_camera(seg0)
         # parts posed every update, in the row order of _pose_links
         self._moving = [p for name in LINK_NAMES for p in self.bodies[name]]
@@ -437,39 +503,107 @@ class CellView:
         return float(np.floor(min(zs) * 10.0) / 10.0)
 
     def _set_camera(self, seg0: np.ndarray) -> None:
-        pts = seg0.reshape(-1, 3)
-        lo, hi = pts.min(0), pts.max(0)
+        position, look_at = self.camera_pose("fit", seg0)
+        cam = self.server.initial_camera
+        cam.look_at = tuple(look_at)
+        cam.position = tuple(position)
+        cam.up = (0.0, 0.0, 1.0)
+
+    def camera_pose(self, preset: str, seg: np.ndarray | None = None):
+        """(position, look_at) [m, frame 0] of a camera preset framing the cell (links at
+        ``seg`` (13, 2, 3), default: the current pose, and the turntable).
+
+        Presets (:data:`CAMERA_PRESETS`): "fit" — from the side the tripod's platform and
+        the serial arm face (-x0), a little above; "top" — from above; "front" — along
+        +x0; "side" — along +y0."""
+        if preset not in CAMERA_PRESETS:
+            raise ValueError(f"camera preset must be one of {CAMERA_PRESETS}, got {preset!r}")
+        if seg is None:
+            seg = link_segments(self.model, self.config.as_array()[None, :])[0]
+        pts = [seg.reshape(-1, 3)]
+        lo, hi = self.scene.turntable.box_frame1()
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])])  # fmt: skip
+        pts.append(corners @ self._frame_T["frame1"][:3, :3].T + self._frame_T["frame1"][:3, 3])
+        p = np.concatenate(pts)
+        p = p[np.isfinite(p).all(axis=1)]
+        lo, hi = p.min(0), p.max(0)
         centre = 0.5 * (lo + hi)
         size = float(np.linalg.norm(hi - lo))
-        cam = self.server.initial_camera
-        cam.look_at = tuple(centre)
-        # from the side the tripod's platform and the serial arm face (-x0), a little above
-        view_dir = np.array([-0.75, -1.0, 0.55])
-        cam.position = tuple(centre + 0.95 * size * view_dir / np.linalg.norm(view_dir))
-        cam.up = (0.0, 0.0, 1.0)
+        view_dir = np.array(CAMERA_PRESETS[preset], dtype=np.float64)
+        return centre + 0.95 * size * view_dir / np.linalg.norm(view_dir), centre
+
+    def _pick_callback(self, body: str):
+        def cb(event) -> None:
+            self.pick(body, event.ray_origin, event.ray_direction)
+
+        return cb
+
+    def pick(self, body: str, ray_origin, ray_direction) -> None:
+        """Show ``body``'s name where the pointer ray passes nearest to the body's centre
+        (a click in the browser calls this; a second click on it hides the name)."""
+        if body == self.picked and self.picked_label.visible:
+            self.picked_label.visible = False
+            return
+        part = self.bodies[body][0]
+        h = part.handle
+        T = self._frame_T[part.frame] @ transform(h.wxyz, h.position)
+        verts = meshes.mesh_arrays(part.solid)[0]
+        centre = T[:3, :3] @ (0.5 * (verts.min(0) + verts.max(0))) + T[:3, 3]
+        o = np.asarray(ray_origin, float)
+        d = np.asarray(ray_direction, float)
+        d /= np.linalg.norm(d)
+        with self.server.atomic():
+            self.picked_label.text = body_title(body)
+            self.picked_label.position = o + max(float((centre - o) @ d), 0.0) * d
+            self.picked_label.visible = True
+        self.picked = body
+
+    def set_camera(self, preset: str, client=None) -> None:
+        """Move the camera of ``client`` (default: every connected client) to a preset."""
+        position, look_at = self.camera_pose(preset)
+        clients = [client] if client is not None else self.server.get_clients().values()
+        for c in clients:
+            with c.atomic():  # position first: viser moves look_at along with it
+                c.camera.up_direction = (0.0, 0.0, 1.0)
+                c.camera.position = tuple(position)
+                c.camera.look_at = tuple(look_at)
 
     # ------------------------------------------------------------------ per update
 
     def _pose_frames(self) -> None:
+        """Pose frame 1 (from φ) and the serial plane frame (x_s, y_s, λ); each only when
+        its own fields changed."""
         c, tp, ss = self.config, self.scene.tripod, self.scene.serial
-        for name, (rot, t) in (
-            ("frame1", frame1_transform(c.phi, tp.base_offset_x, tp.base_offset_y)),
-            ("serial", serial_frame_pose(ss, c.x_s, c.y_s, c.lam)),
+        for name, key, pose in (
+            ("frame1", (c.phi,), lambda: frame1_transform(c.phi, tp.base_offset_x,
+                                                          tp.base_offset_y)),
+            ("serial", (c.x_s, c.y_s, c.lam), lambda: serial_frame_pose(ss, c.x_s, c.y_s,
+                                                                        c.lam)),
         ):  # fmt: skip
-            wxyz = wxyz_from_matrix(rot)
-            T = transform(wxyz, t)
-            if np.array_equal(T, self._frame_T[name]) and self._frames_sent:
+            if self._frame_key.get(name) == key:
                 continue
-            self.frames[name].wxyz = wxyz
-            self.frames[name].position = t
-            self._frame_T[name] = T
-        self._frames_sent = True
+            rot, t = pose()
+            wxyz = wxyz_from_matrix(rot)
+            send_pose(self.frames[name], wxyz, t)
+            self._frame_T[name] = transform(wxyz, t)
+            self._frame_key[name] = key
 
     def _pose_links(self, seg: np.ndarray) -> None:
         """seg (13, 2, 3): capsule axes in frame 0 (link_segments). Sends only the poses
         that changed (a serial-arm slider moves no tripod link)."""
         wxyz = wxyz_z_to(seg[:, 1] - seg[:, 0])
-        tele = meshes.telescope_segments(seg[:_N_LEGS, 0], seg[:_N_LEGS, 1], self.leg_part_length)
+        # a leg longer than both parts together is drawn stretched (one strained leg, no
+        # gap): each part scaled along its axis to half the leg
+        stretch = meshes.telescope_stretch(seg[:_N_LEGS, 0], seg[:_N_LEGS, 1],
+                                           self.leg_part_length)  # fmt: skip
+        tele = meshes.telescope_segments(seg[:_N_LEGS, 0], seg[:_N_LEGS, 1],
+                                         self.leg_part_length * stretch[:, None])  # fmt: skip
+        ok = np.isfinite(stretch)
+        for i in np.flatnonzero(ok & (stretch != self._stretch_sent)):
+            for part in self.bodies[LINK_NAMES[i]]:
+                part.handle.scale = (1.0, 1.0, float(stretch[i]))
+            self._stretch_sent[i] = stretch[i]
         # rows in self._moving order: legs (outer, inner) x 3, other links, platform plate
         pos = np.concatenate([tele[:, :, 0].transpose(1, 0, 2).reshape(-1, 3), seg[_N_LEGS:, 0]])
         rot = np.concatenate([np.repeat(wxyz[:_N_LEGS], 2, axis=0), wxyz[_N_LEGS:]])
@@ -479,9 +613,7 @@ class CellView:
         stale = ~(np.abs(new - self._sent) <= 1e-12).all(axis=1)  # (NaN = never sent)
         changed = np.flatnonzero(stale & np.isfinite(new).all(axis=1))  # undefined: stay put
         for k in changed:
-            h = self._moving[k].handle
-            h.wxyz = new[k, :4]
-            h.position = new[k, 4:]
+            send_pose(self._moving[k].handle, new[k, :4], new[k, 4:])
         self._sent[changed] = new[changed]
 
     def _colour(self, colliding: list[int], flags: int) -> tuple[str, ...]:
@@ -502,33 +634,60 @@ class CellView:
                 if self._color_sent.get(part.name) != color:
                     part.handle.color = color
                     self._color_sent[part.name] = color
+                    if part.name in self.outlines:  # big bodies: see-through + outlined
+                        hit = color == palette.COLLIDING
+                        part.handle.opacity = palette.COLLIDING_OPACITY if hit else None
+                        self.outlines[part.name].visible = hit
         return tuple(names[b] for b in sorted(red))
 
-    def _mark_clearance(self, closest: np.ndarray) -> None:
-        """Marker from closest[0] to closest[1] (2, 3) [m]."""
+    def _mark_clearance(self, closest: np.ndarray, clearance: float) -> None:
+        """Marker from closest[0] to closest[1] (2, 3) [m], labelled with the clearance."""
+        self.clearance_label.text = f"{clearance / MM:.1f} mm"
+        if np.array_equal(closest, self._clearance_sent):
+            return
         a, b = closest
         d = b - a
         length = float(np.linalg.norm(d))
         line = self.clearance_line
-        line.position = a
-        line.wxyz = wxyz_z_to(d[None])[0] if length > 1e-9 else (1.0, 0.0, 0.0, 0.0)
-        line.scale = (1.0, 1.0, max(length, 1e-6))
+        for h in (line, self.clearance_screen_line):  # (a node's scale is not its children's)
+            send_pose(h, wxyz_z_to(d[None])[0] if length > 1e-9 else IDENTITY_WXYZ, a)
+            h.scale = (1.0, 1.0, max(length, 1e-6))
         for end, p in zip(self.clearance_ends, closest):
             end.position = p
+        self.clearance_label.position = 0.5 * (a + b)
+        self._clearance_sent = closest.copy()
 
     # ------------------------------------------------------------------ export helpers
 
     def _placed_parts(self):
-        """(name, solid, 4x4 world transform, current colour) of every visible part."""
+        """(name, solid, 4x4 world transform, current colour) of every visible part
+        (stretched legs with their axial scale) and of every visible layer (one trimesh
+        surface per part, inner / boundary, in its layer's colour)."""
         out = []
         for part in self.parts.values():
             h = part.handle
             if not h.visible:
                 continue
             world = self._frame_T[part.frame] @ transform(h.wxyz, h.position)
+            world = world @ np.diag([*np.broadcast_to(np.asarray(h.scale, float), 3), 1.0])
             out.append((part.name, part.solid, world, tuple(int(v) for v in h.color)))
+        for name, (layer, meshes_) in self.layers.visible_meshes().items():
+            world = self._frame_T[_LAYER_FRAME[layer.frame]]
+            for kind, (mesh, color) in meshes_.items():
+                out.append((f"layers/{name}/{kind}", mesh, world, color))
         return out
 
     def _out_path(self, ext: str) -> Path:
+        """out/<scene>_<date-time>[_<n>].<ext>, reserved (created empty) so that two
+        exports in the same second, from any threads, never share a file."""
         stamp = time.strftime("%Y%m%d-%H%M%S")
-        return self.out_dir / f"{self.scene.name}_{stamp}.{ext}"
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        for n in range(1, 10_000):
+            suffix = "" if n == 1 else f"_{n}"
+            path = self.out_dir / f"{self.scene.name}_{stamp}{suffix}.{ext}"
+            try:
+                path.open("x").close()
+            except FileExistsError:
+                continue
+            return path
+        raise RuntimeError(f"no free file name for {stamp} in {self.out_dir}")

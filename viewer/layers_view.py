@@ -1,11 +1,13 @@
-"""Covering layers in the viewer: one point cloud per layer part (inner, boundary) under the
+"""Covering layers in the viewer: one batched mesh per layer part (inner, boundary) under the
 node of the layer's frame, a visibility toggle per layer (all off at start), a legend, the
 list of missing / stale / edited / damaged files with the reasons, and a Recompute button with
 a progress bar. A layer that cannot be used keeps its entry, disabled and labelled
 "unavailable (<kind>)", with the reason as its hint; the viewer keeps running.
 
-Loading never blocks start-up for long: :meth:`LayersView.load` can run in a thread. Clouds
-above :data:`MAX_POINTS` points are subsampled for display (the legend says so).
+Every voxel is drawn: each maximal z run of voxels is one box δ × δ × (run length)·δ
+(:func:`run_boxes`), instances of one cube mesh — e.g. 769 k voxels of the swept area are
+48 k boxes. Loading never blocks start-up for long: :meth:`LayersView.load` can run in a
+thread.
 """
 
 from __future__ import annotations
@@ -27,25 +29,26 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: Most points drawn per layer (inner + boundary together).
-MAX_POINTS = 300_000
 _PARENT = {"frame1": "/frame1", "frame0": "", "serial": "/serial_frame"}
+_CUBE_VERTS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5)
+                        for z in (-0.5, 0.5)], dtype=np.float32)  # fmt: skip
+_CUBE_FACES = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                        [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]],
+                       dtype=np.uint32)  # fmt: skip
 
 
-def display_points(layer: Layer, limit: int = MAX_POINTS, seed: int = 0):
-    """(inner (n, 3), boundary (m, 3), total) voxel centres [m], subsampled together to at
-    most ``limit`` points (same fraction of each part, fixed seed)."""
-    parts = [layer.inner.to_points(), layer.boundary.to_points()]
-    total = sum(len(p) for p in parts)
-    if total <= limit:
-        return parts[0], parts[1], total
-    rng = np.random.default_rng(seed)
-    frac = limit / total
-    out = []
-    for p in parts:
-        k = int(round(len(p) * frac))
-        out.append(p[np.sort(rng.choice(len(p), size=k, replace=False))] if k else p[:0])
-    return out[0], out[1], total
+def run_boxes(vox) -> tuple[np.ndarray, np.ndarray]:
+    """Every voxel of ``vox``, merged along z: one box per maximal z run.
+
+    Returns (centres (n_runs, 3), sizes (n_runs, 3)) [m]: box r spans voxels k0..k1 of its
+    (i, j) column, size (δ, δ, (k1 - k0 + 1)·δ) — together exactly the voxel cubes."""
+    d = vox.delta
+    if vox.is_empty:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    t = vox.runs_table().astype(np.float64)  # [i, j, k0, k1]
+    centres = np.column_stack([t[:, 0], t[:, 1], 0.5 * (t[:, 2] + t[:, 3])]) * d
+    sizes = np.column_stack([np.full(len(t), d), np.full(len(t), d), (t[:, 3] - t[:, 2] + 1) * d])
+    return centres, sizes
 
 
 #: Problem kinds in the order the panel lists them, with their headings.
@@ -81,9 +84,12 @@ class LayersView:
         layers: name -> attached Layer.
         problems: name -> why it is not shown (missing / stale / edited / damaged file, or
             error).
-        clouds: name -> (inner cloud, boundary cloud) handles.
+        clouds: name -> (inner, boundary) batched-mesh handles.
+        shown: name -> (voxels drawn, boxes drawn).
         toggles: name -> visibility checkbox.
-        legend (html), status (markdown), recompute (button), progress (progress bar).
+        rows: name -> its legend line (html, under its toggle); opacity: slider [%];
+        legend (html, layers with no toggle), status (markdown), recompute (button),
+        progress (progress bar).
     """
 
     def __init__(self, view: CellView, directory: str | Path | None = None) -> None:
@@ -92,8 +98,11 @@ class LayersView:
         self.layers: dict[str, Layer] = {}
         self.problems: dict[str, str] = {}
         self.clouds: dict[str, tuple] = {}
-        self.shown: dict[str, tuple[int, int]] = {}  # drawn points, total voxels
+        self.shown: dict[str, tuple[int, int]] = {}  # voxels drawn, boxes drawn
         self.toggles: dict = {}
+        self.rows: dict = {}  # name -> legend line (html) under its toggle
+        self._opacity: float | None = None
+        self._meshes: dict[str, dict] = {}  # name -> export surfaces (visible_meshes)
         self.note = ""  # transient status line (loading, progress message, errors)
         self._lock = threading.RLock()
         self._worker: threading.Thread | None = None  # the last recompute
@@ -106,9 +115,12 @@ class LayersView:
     def build_panel(self, gui, folder) -> None:
         """Add the layer controls (call inside ``folder``)."""
         self._gui, self._folder = gui, folder
+        self.opacity = gui.add_slider("Layer opacity [%]", min=10, max=100, step=5,
+                                      initial_value=100)  # fmt: skip
+        self.opacity.on_update(lambda e: self.set_opacity(float(e.target.value) / 100.0))
         for name in LAYERS:
             self._add_toggle(name)
-        self.legend = gui.add_html("")
+        self.legend = gui.add_html("")  # layers attached under names not in LAYERS
         self.status = gui.add_markdown("")
         self.recompute = gui.add_button("Recompute missing layers", disabled=True)
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
@@ -124,24 +136,41 @@ class LayersView:
             self.set_visible(name, bool(event.target.value))
 
         self.toggles[name] = cb
+        self.rows[name] = self._gui.add_html("")  # its legend line, right under it
+
+    def legend_row(self, name: str) -> str:
+        """One line: swatches, voxel counts and size [mm], boxes drawn, frame."""
+        if name not in self.shown:
+            return ""
+        inner, bound = palette.layer_colors(name)
+        lay = self.layers[name]
+        return (
+            f"<div style='font-size:0.75em;white-space:nowrap;overflow:hidden;"
+            f"text-overflow:ellipsis'>{_swatch(inner)} {lay.inner.count:,} inner "
+            f"{_swatch(bound)} {lay.boundary.count:,} boundary · {lay.delta * 1e3:g} mm · "
+            f"{self.shown[name][1]:,} boxes · {lay.frame}</div>"
+        )
+
+    def set_opacity(self, opacity: float) -> None:
+        """Opacity (0-1] of every layer's boxes (1: opaque)."""
+        with self._lock:
+            self._opacity = None if opacity >= 1.0 else float(opacity)
+            for handles in self.clouds.values():
+                for h in handles:
+                    h.opacity = self._opacity
 
     def _refresh(self) -> None:
         """Rewrite legend, status and button state."""
         if self._gui is None:
             return
-        rows = []
-        for name, (n_drawn, total) in self.shown.items():
-            inner, bound = palette.layer_colors(name)
-            lay = self.layers[name]
-            sub = f" — showing {n_drawn:,} of {total:,} points" if n_drawn < total else ""
-            rows.append(
-                f"<div>{_swatch(inner)} inner {_swatch(bound)} boundary &nbsp;<b>{name}</b> "
-                f"({lay.inner.count:,} + {lay.boundary.count:,} voxels, "
-                f"δ = {lay.delta * 1e3:g} mm, {lay.frame}){sub}</div>"
-            )
-        self.legend.content = (
-            "<div style='font-size:0.8em'>" + "".join(rows) + "</div>" if rows else ""
-        )
+        for name, row in self.rows.items():
+            text = self.legend_row(name)
+            if row.content != text:
+                row.content = text
+        self.legend.content = "".join(
+            f"<div style='font-size:0.75em'><b>{name}</b>: {self.legend_row(name)}</div>"
+            for name in self.shown if name not in self.rows
+        )  # fmt: skip
         lines = []
         by_kind: dict[str, list[str]] = {}
         for name, reason in sorted(self.problems.items()):
@@ -212,25 +241,29 @@ class LayersView:
         """Draw ``layer`` (replacing a layer of the same name) under its frame's node."""
         if layer.frame not in _PARENT:
             raise ValueError(f"layer {layer.name!r}: unknown frame {layer.frame!r}")
-        inner_pts, bound_pts, total = display_points(layer)
         scene = self.view.server.scene
         inner_rgb, bound_rgb = palette.layer_colors(layer.name)
         base = f"{_PARENT[layer.frame]}/layers/{layer.name}"
         with self._lock:
             for h in self.clouds.pop(layer.name, ()):
                 h.remove()
-            clouds = tuple(
-                scene.add_point_cloud(
-                    f"{base}/{part}", pts.astype(np.float32), rgb,
-                    point_size=float(layer.delta), point_shape="square",
-                    precision="float32", visible=visible,
-                )  # fmt: skip
-                for part, pts, rgb in (("inner", inner_pts, inner_rgb),
-                                       ("boundary", bound_pts, bound_rgb))
-            )  # fmt: skip
-            self.clouds[layer.name] = clouds
+            self._meshes.pop(layer.name, None)
+            handles, boxes = [], 0
+            for part, vox, rgb in (("inner", layer.inner, inner_rgb),
+                                   ("boundary", layer.boundary, bound_rgb)):  # fmt: skip
+                centres, sizes = run_boxes(vox)
+                boxes += len(centres)
+                handles.append(scene.add_batched_meshes_simple(
+                    f"{base}/{part}", _CUBE_VERTS, _CUBE_FACES,
+                    batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(centres), 1)),
+                    batched_positions=centres.astype(np.float32),
+                    batched_scales=sizes.astype(np.float32), batched_colors=rgb,
+                    lod="off", cast_shadow=False, receive_shadow=False, visible=visible,
+                    opacity=self._opacity,
+                ))  # fmt: skip
+            self.clouds[layer.name] = tuple(handles)
             self.layers[layer.name] = layer
-            self.shown[layer.name] = (len(inner_pts) + len(bound_pts), total)
+            self.shown[layer.name] = (layer.inner.count + layer.boundary.count, boxes)
             self.problems.pop(layer.name, None)
             if self._gui is not None and layer.name not in self.toggles:
                 with self._folder:
@@ -238,9 +271,28 @@ class LayersView:
             if layer.name in self.toggles:
                 self.toggles[layer.name].value = visible
             self._refresh()
-        if total > len(inner_pts) + len(bound_pts):
-            log.info("layer %s: drawing %d of %d voxels", layer.name,
-                     len(inner_pts) + len(bound_pts), total)  # fmt: skip
+
+    def visible_meshes(self) -> dict[str, tuple[Layer, dict[str, tuple[Any, tuple]]]]:
+        """name -> (layer, {"inner" | "boundary": (trimesh surface [m, layer frame], rgb)})
+        of every shown layer, for the exports (surfaces built once per layer)."""
+        from coverings.export import voxel_mesh
+
+        out = {}
+        with self._lock:
+            for name, clouds in self.clouds.items():
+                if not any(h.visible for h in clouds):
+                    continue
+                layer = self.layers[name]
+                if name not in self._meshes:
+                    rgb = palette.layer_colors(name)
+                    self._meshes[name] = {
+                        kind: (voxel_mesh(vox, separate_pinches=True), rgb[k])
+                        for k, (kind, vox) in enumerate((("inner", layer.inner),
+                                                         ("boundary", layer.boundary)))
+                        if not vox.is_empty
+                    }  # fmt: skip
+                out[name] = (layer, self._meshes[name])
+        return out
 
     def set_visible(self, name: str, visible: bool) -> None:
         """Show or hide both parts of a layer (also ticks its checkbox)."""
