@@ -58,7 +58,7 @@ from kinematics.params import MM, Q_FIELDS, Configuration, Scene, to_edge_units
 from kinematics.serial import serial_frame_pose
 from kinematics.tripod import frame1_transform, tripod_points
 
-from . import export, meshes, palette
+from . import meshes, palette
 from .poses import (
     IDENTITY_WXYZ,
     frame_from_points,
@@ -342,12 +342,16 @@ class CellView:
 
     def export_glb(self, path: str | Path | None = None) -> Path:
         """Write the cell at the current pose as GLB (metres)."""
+        from . import export  # trimesh: imported on first export, not at start-up
+
         with self._lock:
             sc = export.cell_scene(self._placed_parts())
         return export.write_glb(sc, path or self._out_path("glb"))
 
     def export_stl(self, path: str | Path | None = None) -> Path:
         """Write the cell at the current pose as one STL (millimetres)."""
+        from . import export
+
         with self._lock:
             sc = export.cell_scene(self._placed_parts())
         return export.write_stl_mm(sc, path or self._out_path("stl"))
@@ -365,6 +369,8 @@ class CellView:
                 raise RuntimeError("no browser connected: a screenshot is rendered by the client")
             client = clients[0]
         image = client.get_render(height=height, width=width, transport_format="png", timeout=60)
+        from . import export
+
         return export.write_png(image, path or self._out_path("png"))
 
     def serve(self) -> None:

@@ -18,10 +18,13 @@ meshes. Every solid is built once, in its own local frame; the viewer then only 
 from __future__ import annotations
 
 import logging
+from typing import TYPE_CHECKING
 
 import manifold3d
 import numpy as np
-import trimesh
+
+if TYPE_CHECKING:  # trimesh is imported by the exports only (1-2 s of start-up otherwise)
+    import trimesh
 
 log = logging.getLogger(__name__)
 
@@ -72,6 +75,8 @@ def mesh_arrays(solid) -> tuple[np.ndarray, np.ndarray]:
 
 def to_trimesh(solid, matrix: np.ndarray | None = None, color=None) -> trimesh.Trimesh:
     """trimesh copy of a solid, optionally moved by a 4x4 transform and coloured (RGB)."""
+    import trimesh
+
     verts, faces = mesh_arrays(solid)
     tm = trimesh.Trimesh(verts.astype(np.float64), faces.astype(np.int64), process=False)
     if matrix is not None:
