@@ -4,9 +4,11 @@
   :func:`coverings.workspace.tripod_workspace`;
 * ``tripod_workspace_swept`` / ``tripod_area_swept`` (frame 0): the union over the tilt
   φ ∈ [φ_min, φ_max] in steps of ``covering.phi_step`` (paper: 0°-90°, 2°) of the frame-1
-  sets moved into frame 0 (eq. 18) — re-voxelised from sub-cell points, not by rotating
-  cells. Note: points far from the tilt axis move ρ·Δφ between two steps (20 mm at
-  ρ = 0.6 m for 2°), so the union of steps is a sampling of the continuous sweep;
+  sets moved into frame 0 (eq. 18) by :mod:`coverings.sweep`: certain voxels from the moved
+  proven points behind the frame-1 certain sets (never from moved cell centres, which need
+  not be reachable), possible voxels = every voxel meeting a moved frame-1 possible cell.
+  Note: points far from the tilt axis move ρ·Δφ between two steps (20 mm at ρ = 0.6 m for
+  2°), so the union of steps is a sampling of the continuous sweep;
 * ``serial_workspace`` / ``serial_area`` (the arm's plane frame):
   :func:`coverings.serial_workspace.serial_workspace`.
 """
@@ -25,6 +27,7 @@ from kinematics.tripod import frame1_transform
 
 from .serial_workspace import serial_workspace
 from .store import LAYERS, Layer, layer_path, save_layer
+from .sweep import sweep_cells_outer, sweep_points
 from .tripod_constraints import TripodConstraints
 from .voxels import VoxelSet
 from .workspace import tripod_workspace
@@ -39,23 +42,34 @@ def phi_values(scene: Scene) -> np.ndarray:
     lo, hi = scene.tripod.phi_range
     step = scene.covering.phi_step
     n = int(np.floor((hi - lo) / step + 1e-9)) + 1
-    vals = lo + step * np.arange(n)
+    vals = np.minimum(lo + step * np.arange(n), hi)  # never past φ_max by a rounding
     if hi - vals[-1] > 1e-12:
         vals = np.append(vals, hi)
     return vals
 
 
-def sweep(scene: Scene, vox: VoxelSet, *, subsample: int = 2, progress=None) -> VoxelSet:
-    """Union over the φ sweep of ``vox`` (frame 1) moved into frame 0."""
+def phi_motions(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """(rotations (K, 3, 3), translations (K, 3) [m]): frame 1 -> frame 0 at each φ of
+    :func:`phi_values` (eq. 18)."""
     tp = scene.tripod
-    out = VoxelSet.empty(vox.delta, frame="frame0")
-    phis = phi_values(scene)
-    for i, phi in enumerate(phis):
-        rot, t = frame1_transform(float(phi), tp.base_offset_x, tp.base_offset_y)
-        out = out | vox.transformed(rot, t, subsample=subsample, frame="frame0")
-        if progress is not None:
-            progress((i + 1) / len(phis), f"φ = {phi / DEG:.1f}°")
-    return out
+    ms = [frame1_transform(float(p), tp.base_offset_x, tp.base_offset_y) for p in phi_values(scene)]
+    return np.array([m[0] for m in ms]), np.array([m[1] for m in ms])
+
+
+def sweep_certain(scene: Scene, points: np.ndarray, delta: float | None = None) -> VoxelSet:
+    """Frame-0 voxels holding a proven frame-1 point (N, 3) [m] moved by a φ of the sweep:
+    each holds a reachable point (the points must be proven: O' or link points of feasible
+    configurations, e.g. ``TripodWorkspace.inner_points`` / ``area_points``)."""
+    rot, tr = phi_motions(scene)
+    d = scene.covering.delta if delta is None else delta
+    return sweep_points(points, rot, tr, d, frame="frame0")
+
+
+def sweep_possible(scene: Scene, vox: VoxelSet) -> VoxelSet:
+    """Frame-0 voxels meeting a cell of ``vox`` (frame 1) moved by a φ of the sweep: holds
+    every moved point of the cells (a guaranteed outer set for the φ values swept)."""
+    rot, tr = phi_motions(scene)
+    return sweep_cells_outer(vox, rot, tr, frame="frame0")
 
 
 def compute_layers(
@@ -104,13 +118,11 @@ def compute_layers(
         for n, (a, b) in tri.items():
             if n in names:
                 out[n] = Layer(n, "frame1", a, b, dict(meta))
-        swept = [n for n in names if n.endswith("_swept")]
-        for k, n in enumerate(swept):
-            base = tri[n.removesuffix("_swept")]
-            lo = 0.5 + 0.35 * k / len(swept)
-            hi = 0.5 + 0.35 * (k + 1) / len(swept)
-            inner = sweep(scene, base[0], progress=rep(lo, (lo + hi) / 2))
-            possible = sweep(scene, base[0] | base[1], progress=rep((lo + hi) / 2, hi))
+        points = {"tripod_workspace": ws.inner_points, "tripod_area": ws.area_points}
+        for n in (n for n in names if n.endswith("_swept")):
+            b = n.removesuffix("_swept")
+            inner = sweep_certain(scene, points[b], delta)
+            possible = sweep_possible(scene, tri[b][0] | tri[b][1]) | inner
             out[n] = Layer(
                 n, "frame0", inner, possible - inner,
                 {"phi_deg": [float(p / DEG) for p in phi_values(scene)]},

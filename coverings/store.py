@@ -34,7 +34,7 @@ SCHEMA_VERSION = 1
 #: Version of the computation (covering, lattice, mapping). Bump it whenever a change of the
 #: code changes the voxels a layer would get, so shipped files are recognised as stale: the
 #: parameter hash alone cannot see code changes.
-ALGORITHM_VERSION = 7
+ALGORITHM_VERSION = 8
 FRAMES = ("frame0", "frame1", "serial")
 
 #: Every layer the tool computes: name -> (frame, scene parameter groups it depends on).

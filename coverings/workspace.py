@@ -13,18 +13,23 @@ From the covering (:mod:`coverings.paving` with :mod:`coverings.tripod_constrain
 * **workspace, inner** voxels: O'(node) for intersection-free nodes proven feasible — nodes
   of inner boxes, and nodes of boundary boxes that pass the float point test with margins
   far above rounding error (:func:`coverings.tripod_constraints.point_feasible`). Each such
-  voxel holds a point proven reachable.
+  voxel holds a point proven reachable (the points are kept: ``inner_points``).
 * **workspace, possible** voxels: every voxel meeting the interval enclosure of O' over a
   lattice cell of an inner or boundary box — a guaranteed outer approximation of the
   reachable set (modulo link intersections); *boundary* = possible − inner.
 * **technological area** (sampled, like the paper): the points of the legs, platform edges,
   base edges and the tool axis OO' at spacing ≤ δ/2 along each link, for every
-  intersection-free node; inner from proven nodes, boundary from the other nodes of
-  boundary boxes. The
+  intersection-free node; inner = the voxels of such points of proven nodes (kept,
+  one per sub-cell, as ``area_points``: each inner voxel holds a point of a link of a
+  feasible configuration), boundary = the voxels of the other nodes' points. The
   turntable is a box, not a link axis: it is not part of the area (the interference check
   handles it). Legs are rasterised through their own plane: each leg stays in the vertical
   plane through D_i, so the set of its E_i positions is 2-D; it is deduplicated on a fine
-  grid (δ/4) and each cell is joined to D_i.
+  grid (δ/4) and each cell is joined to D_i (for the inner set: the first true E_i of the
+  cell, never the cell centre).
+
+The points behind the certain sets (``inner_points``, ``area_points``) are what the φ sweep
+moves (:mod:`coverings.layers`): a moved cell centre need not be reachable.
 
 All voxel sets are in frame 1 (the tripod base frame, which tilts with φ).
 """
@@ -37,6 +42,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -197,6 +203,22 @@ def _mark_tool(nodes, use, r, h, mask, org, inv_d):
 
 
 @njit(cache=True, parallel=True)
+def _tool_points(nodes, r, h):
+    """O'(node) (n, 3) for nodes (n, 3), by the closed form (as :func:`_mark_tool`)."""
+    out = np.empty((nodes.shape[0], 3))
+    for n in prange(nodes.shape[0]):
+        psi = nodes[n, 1]
+        theta = nodes[n, 2]
+        p = tool_point_closed(
+            nodes[n, 0], math.sin(psi), math.cos(psi), math.sin(theta), math.cos(theta), r, h
+        )
+        out[n, 0] = p[0]
+        out[n, 1] = p[1]
+        out[n, 2] = p[2]
+    return out
+
+
+@njit(cache=True, parallel=True)
 def _mark_tool_enclosures(lo, hi, step, r, h, mask, org, delta):
     """Mark every voxel meeting the interval enclosure of O' over each lattice cell of the
     boxes (cells: the box split into ceil(width/step) parts per axis)."""
@@ -243,6 +265,15 @@ def _mark_segment(mask, org, inv_d, p, q, spacing):
               p[2] + t * (q[2] - p[2]))  # fmt: skip
 
 
+@njit(cache=True, inline="always")
+def _node_points(node, r, h):
+    """(E1, E2, E3, O, O') of a lattice node (z, ψ, θ) in frame 1."""
+    m = platform_rotation(node[1], node[2])
+    o = platform_centre(m, node[0], r)
+    return (platform_joint(m, o, r, 0), platform_joint(m, o, r, 1), platform_joint(m, o, r, 2),
+            o, tool_point(m, o, h))  # fmt: skip
+
+
 @njit(cache=True, parallel=True)
 def _mark_area_nodes(nodes, use, r, h, spacing, mask, org, inv_d, emask, e_org, inv_de):
     """Platform edges and tool axis of every used node into mask; E_i in-plane positions
@@ -250,15 +281,11 @@ def _mark_area_nodes(nodes, use, r, h, spacing, mask, org, inv_d, emask, e_org, 
     for n in prange(nodes.shape[0]):
         if not use[n]:
             continue
-        m = platform_rotation(nodes[n, 1], nodes[n, 2])
-        o = platform_centre(m, nodes[n, 0], r)
-        e0 = platform_joint(m, o, r, 0)
-        e1 = platform_joint(m, o, r, 1)
-        e2 = platform_joint(m, o, r, 2)
+        e0, e1, e2, o, op = _node_points(nodes[n], r, h)
         _mark_segment(mask, org, inv_d, e0, e1, spacing)
         _mark_segment(mask, org, inv_d, e1, e2, spacing)
         _mark_segment(mask, org, inv_d, e2, e0, spacing)
-        _mark_segment(mask, org, inv_d, o, tool_point(m, o, h), spacing)
+        _mark_segment(mask, org, inv_d, o, op, spacing)
         for i in range(3):
             e = e0 if i == 0 else (e1 if i == 1 else e2)
             rho = e[0] * LEG_DIRS[i][0] + e[1] * LEG_DIRS[i][1]
@@ -283,6 +310,187 @@ def _mark_legs(emask, e_org, de, R, spacing, mask, org, inv_d):
                     _mark_segment(mask, org, inv_d, d, (rho * ux, rho * uy, zz), spacing)
 
 
+# ------------------------------------------------------------------------ proven points
+#
+# The certain technological area is built from points of links of proven, intersection-free
+# nodes (never from cell centres), and keeps them: one representative per sub-cell
+# (δ/_SUB), the first in node order, so that the φ sweep can move true points. Chunks of
+# nodes run in parallel, each with its own first-writer grid; merging keeps, per sub-cell,
+# the point of the lowest chunk: the globally first point, whatever the thread count.
+
+_SUB = 2  # sub-cells per voxel edge for the representatives (a power of 2: exact keys)
+
+
+@njit(cache=True, inline="always")
+def _put_point(fill, org, sub, delta, p, out, cnt):
+    """Keep p in out[cnt] if its sub-cell is not yet filled; returns the new count (may
+    exceed out's length: the caller retries with more room), -1-count if p is off the grid."""
+    a = np.int64(math.floor((p[0] / delta + 0.5) * sub)) - org[0]
+    b = np.int64(math.floor((p[1] / delta + 0.5) * sub)) - org[1]
+    c = np.int64(math.floor((p[2] / delta + 0.5) * sub)) - org[2]
+    if not (0 <= a < fill.shape[0] and 0 <= b < fill.shape[1] and 0 <= c < fill.shape[2]):
+        return -1 - cnt
+    if fill[a, b, c]:
+        return cnt
+    fill[a, b, c] = 1
+    if cnt < out.shape[0]:
+        out[cnt, 0] = p[0]
+        out[cnt, 1] = p[1]
+        out[cnt, 2] = p[2]
+    return cnt + 1
+
+
+@njit(cache=True, inline="always")
+def _put_segment(fill, org, sub, delta, p, q, spacing, out, cnt):
+    """The sample points of segment pq (as :func:`_mark_segment`) through :func:`_put_point`."""
+    n = max(1, np.int64(math.ceil(math.sqrt((q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2
+                                             + (q[2] - p[2]) ** 2) / spacing)))  # fmt: skip
+    for s in range(n + 1):
+        t = s / n
+        x = (p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]), p[2] + t * (q[2] - p[2]))
+        cnt = _put_point(fill, org, sub, delta, x, out, cnt)
+        if cnt < 0:
+            return cnt
+    return cnt
+
+
+@njit(cache=True, parallel=True)
+def _area_points_chunks(nodes, use, bounds, r, h, spacing, fill, org, sub, delta, out, cnt,
+                        efill, e_org, inv_de, eout, ecnt):  # fmt: skip
+    """Chunk k (nodes bounds[k]:bounds[k+1]): first points per sub-cell of the platform
+    edges and tool axis into out[k] (count cnt[k]), first E_i per in-plane cell (δ/4) of
+    leg i into eout[k] rows (i, x, y, z) (count ecnt[k])."""
+    for k in prange(bounds.shape[0] - 1):
+        c = 0
+        ce = 0
+        for n in range(bounds[k], bounds[k + 1]):
+            if not use[n]:
+                continue
+            e0, e1, e2, o, op = _node_points(nodes[n], r, h)
+            c = _put_segment(fill[k], org, sub, delta, e0, e1, spacing, out[k], c)
+            if c >= 0:
+                c = _put_segment(fill[k], org, sub, delta, e1, e2, spacing, out[k], c)
+            if c >= 0:
+                c = _put_segment(fill[k], org, sub, delta, e2, e0, spacing, out[k], c)
+            if c >= 0:
+                c = _put_segment(fill[k], org, sub, delta, o, op, spacing, out[k], c)
+            if c < 0:
+                break
+            for i in range(3):
+                e = e0 if i == 0 else (e1 if i == 1 else e2)
+                rho = e[0] * LEG_DIRS[i][0] + e[1] * LEG_DIRS[i][1]
+                a = np.int64(math.floor(rho * inv_de + 0.5)) - e_org[0]
+                b = np.int64(math.floor(e[2] * inv_de + 0.5)) - e_org[1]
+                if 0 <= a < efill.shape[2] and 0 <= b < efill.shape[3] and not efill[k, i, a, b]:
+                    efill[k, i, a, b] = 1
+                    if ce < eout.shape[1]:
+                        eout[k, ce, 0] = i
+                        eout[k, ce, 1] = e[0]
+                        eout[k, ce, 2] = e[1]
+                        eout[k, ce, 3] = e[2]
+                    ce += 1
+        cnt[k] = c
+        ecnt[k] = ce
+
+
+@njit(cache=True, parallel=True)
+def _leg_points_chunks(legs, bounds, R, spacing, fill, org, sub, delta, out, cnt):
+    """Chunk k (rows bounds[k]:bounds[k+1] of legs (i, x, y, z)): first points per sub-cell
+    of the segments D_i E into out[k] (count cnt[k])."""
+    for k in prange(bounds.shape[0] - 1):
+        c = 0
+        for n in range(bounds[k], bounds[k + 1]):
+            i = int(legs[n, 0])
+            d = (R * LEG_DIRS[i][0], R * LEG_DIRS[i][1], 0.0)
+            e = (legs[n, 1], legs[n, 2], legs[n, 3])
+            c = _put_segment(fill[k], org, sub, delta, d, e, spacing, out[k], c)
+            if c < 0:
+                break
+        cnt[k] = c
+
+
+def _chunk_bounds(n: int) -> np.ndarray:
+    k = max(1, min(numba.get_num_threads(), n))
+    return np.linspace(0, n, k + 1).round().astype(np.int64)
+
+
+def _first_per_key(points: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """Rows of points whose key appears for the first time (in row order)."""
+    _, first = np.unique(keys, return_index=True, axis=0)
+    return points[np.sort(first)]
+
+
+def _sub_keys(points: np.ndarray, delta: float, sub: int) -> np.ndarray:
+    return np.floor((points / delta + 0.5) * sub).astype(np.int64)
+
+
+def proven_area_points(nodes, use, r, R, h, delta, lo0, hi0) -> np.ndarray:
+    """(M, 3) points [m] of the technological area in frame 1, each on a link axis (platform
+    edges, tool axis, legs, base edges) of a node with ``use`` (proven, intersection-free):
+    one per sub-cell of side δ/_SUB, at link spacing ≤ δ/2 (as the area's marking). Every
+    voxel of ``VoxelSet.from_points(result)`` holds a point of a feasible configuration."""
+    spacing = delta / 2
+    sub = _SUB
+    a_ext = max(R, r + h) + 2 * delta
+    lo = np.array([-a_ext, -a_ext, min(0.0, lo0[0] - r) - 2 * delta])
+    hi = np.array([a_ext, a_ext, hi0[0] + r + h + 2 * delta])
+    org = np.floor((lo / delta + 0.5) * sub).astype(np.int64) - 1
+    shape = tuple(int(v) for v in np.floor((hi / delta + 0.5) * sub).astype(np.int64) - org + 2)
+    de = delta / 4
+    e_lo = np.floor(np.array([-(r + r), lo0[0] - r]) / de).astype(np.int64) - 2
+    e_hi = np.floor(np.array([R + r + r, hi0[0] + r]) / de).astype(np.int64) + 2
+    idx = np.flatnonzero(use)
+    sel = np.ascontiguousarray(nodes[idx])
+    ones = np.ones(len(sel), dtype=np.bool_)
+    bounds = _chunk_bounds(len(sel))
+    nk = len(bounds) - 1
+    room = 1 << 20
+    while True:
+        fill = np.zeros((nk, *shape), np.uint8)
+        out = np.empty((nk, room, 3))
+        cnt = np.zeros(nk, np.int64)
+        efill = np.zeros((nk, 3, *(e_hi - e_lo + 1)), np.uint8)
+        eout = np.empty((nk, room, 4))
+        ecnt = np.zeros(nk, np.int64)
+        _area_points_chunks(sel, ones, bounds, r, h, spacing, fill, org, sub, delta, out, cnt,
+                            efill, e_lo, 1.0 / de, eout, ecnt)  # fmt: skip
+        if (cnt < 0).any():
+            raise RuntimeError("a link point fell outside the area grid (bug)")
+        if cnt.max(initial=0) <= room and ecnt.max(initial=0) <= room:
+            break
+        room = int(max(cnt.max(), ecnt.max())) + 1
+    edge_pts = np.concatenate([out[k, : cnt[k]] for k in range(nk)])
+    e_all = np.concatenate([eout[k, : ecnt[k]] for k in range(nk)])
+    e_key = np.c_[e_all[:, 0].astype(np.int64),
+                  np.floor((e_all[:, 1] * np.array(LEG_DIRS)[e_all[:, 0].astype(int), 0]
+                            + e_all[:, 2] * np.array(LEG_DIRS)[e_all[:, 0].astype(int), 1])
+                           / de + 0.5).astype(np.int64),
+                  np.floor(e_all[:, 3] / de + 0.5).astype(np.int64)]  # fmt: skip
+    legs = np.ascontiguousarray(_first_per_key(e_all, e_key))
+    # base edges (static): appended as a chunk of their own, after the legs
+    base = np.array([_base(R, i) for i in range(3)])
+    lb = _chunk_bounds(len(legs))
+    nl = len(lb) - 1
+    room = 1 << 18
+    while True:
+        fill = np.zeros((nl, *shape), np.uint8)
+        lout = np.empty((nl, room, 3))
+        lcnt = np.zeros(nl, np.int64)
+        _leg_points_chunks(legs, lb, R, spacing, fill, org, sub, delta, lout, lcnt)
+        if (lcnt < 0).any():
+            raise RuntimeError("a leg point fell outside the area grid (bug)")
+        if lcnt.max(initial=0) <= room:
+            break
+        room = int(lcnt.max()) + 1
+    leg_pts = np.concatenate([lout[k, : lcnt[k]] for k in range(nl)])
+    n_b = [max(1, math.ceil(np.linalg.norm(base[(i + 1) % 3] - base[i]) / spacing))
+           for i in range(3)]  # fmt: skip
+    base_pts = np.concatenate([base[i] + (np.arange(n_b[i] + 1) / n_b[i])[:, None]
+                               * (base[(i + 1) % 3] - base[i]) for i in range(3)])  # fmt: skip
+    pts = np.concatenate([edge_pts, leg_pts, base_pts])
+    return np.ascontiguousarray(_first_per_key(pts, _sub_keys(pts, delta, sub)))
+
+
 # ------------------------------------------------------------------------ the workspace
 
 
@@ -298,6 +506,10 @@ class TripodWorkspace:
     area_inner: VoxelSet  # technological area from inner-box nodes
     area_boundary: VoxelSet  # ... from boundary-box nodes, minus area_inner
     stats: dict = field(default_factory=dict)
+    #: (n, 3) O' [m] of the proven, intersection-free nodes: the points behind ``inner``
+    inner_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    #: (m, 3) link points [m] behind ``area_inner`` (:func:`proven_area_points`)
+    area_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     def figures(self) -> dict[str, float]:
         d3 = self.inner.delta**3
@@ -396,20 +608,20 @@ def tripod_workspace(
     g_lo = np.array([-ext, -ext, lo0[0] - h - 2 * delta])
     g_hi = np.array([ext, ext, hi0[0] + h + 2 * delta])
     inv_d = 1.0 / delta
-    g_inner = Grid.around(g_lo, g_hi, delta)
     g_coll = Grid.around(g_lo, g_hi, delta)
     g_poss = Grid.around(g_lo, g_hi, delta)
-    lost = _mark_tool(nodes, proven & free, r, h, g_inner.mask, g_inner.origin, inv_d)
-    _mark_tool(nodes, proven & ~free, r, h, g_coll.mask, g_coll.origin, inv_d)
+    inner_points = _tool_points(np.ascontiguousarray(nodes[proven & free]), r, h)
+    lost = _mark_tool(nodes, proven & ~free, r, h, g_coll.mask, g_coll.origin, inv_d)
     _mark_tool_enclosures(all_lo, all_hi, step, r, h, g_poss.mask, g_poss.origin, delta)
     if lost:
         raise RuntimeError(f"{lost} end-effector points fell outside the voxel grid (bug)")
-    inner = g_inner.voxels()
+    inner = VoxelSet.from_points(inner_points, delta, frame="frame1")
     possible = g_poss.voxels() | inner
     collisions = g_coll.voxels()
     stats["workspace_s"] = time.perf_counter() - t2
 
     area_inner = area_boundary = VoxelSet.empty(delta, frame="frame1")
+    area_points = np.zeros((0, 3))
     if area:
         report(0.75, "technological area")
         t3 = time.perf_counter()
@@ -420,19 +632,20 @@ def tripod_workspace(
         de = delta / 4
         e_lo = np.floor(np.array([-(r + r), lo0[0] - r]) / de).astype(np.int64) - 2
         e_hi = np.floor(np.array([R + r + r, hi0[0] + r]) / de).astype(np.int64) + 2
-        areas = []
-        for use in (proven & free, ~proven & free):
-            g = Grid.around(a_lo, a_hi, delta)
-            emask = np.zeros((3, *(e_hi - e_lo + 1)), dtype=np.uint8)
-            _mark_area_nodes(nodes, use, r, h, spacing, g.mask, g.origin, inv_d, emask, e_lo,
-                             1.0 / de)  # fmt: skip
-            _mark_legs(emask, e_lo, de, R, spacing, g.mask, g.origin, inv_d)
-            for i in range(3):  # base edges (static, part of the robot)
-                _mark_segment(g.mask, g.origin, inv_d, _base(R, i), _base(R, (i + 1) % 3),
-                              spacing)  # fmt: skip
-            areas.append(g.voxels())
-        area_inner = areas[0]
-        area_boundary = areas[1] - area_inner
+        # possible: every link sample of every intersection-free node (legs joined to the
+        # in-plane E cells), certain: only points of proven nodes (proven_area_points)
+        g = Grid.around(a_lo, a_hi, delta)
+        emask = np.zeros((3, *(e_hi - e_lo + 1)), dtype=np.uint8)
+        _mark_area_nodes(nodes, free, r, h, spacing, g.mask, g.origin, inv_d, emask, e_lo,
+                         1.0 / de)  # fmt: skip
+        _mark_legs(emask, e_lo, de, R, spacing, g.mask, g.origin, inv_d)
+        for i in range(3):  # base edges (static, part of the robot)
+            _mark_segment(g.mask, g.origin, inv_d, _base(R, i), _base(R, (i + 1) % 3),
+                          spacing)  # fmt: skip
+        area_points = proven_area_points(nodes, proven & free, r, R, h, delta, lo0, hi0)
+        area_inner = VoxelSet.from_points(area_points, delta, frame="frame1")
+        area_boundary = g.voxels() - area_inner
+        stats["area_points"] = int(area_points.shape[0])
         stats["area_s"] = time.perf_counter() - t3
     stats["total_s"] = time.perf_counter() - t0
     return TripodWorkspace(
@@ -444,6 +657,8 @@ def tripod_workspace(
         area_inner=area_inner,
         area_boundary=area_boundary,
         stats=stats,
+        inner_points=inner_points,
+        area_points=area_points,
     )
 
 

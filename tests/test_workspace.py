@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from coverings.layers import compute_layers, phi_values, sweep
+from coverings.layers import compute_layers, phi_values, sweep_certain, sweep_possible
 from coverings.serial_workspace import serial_workspace
 from coverings.store import (
     CoveringFileError,
@@ -143,17 +143,21 @@ def test_phi_sweep_contains_every_tilt(scene, ws):
         phis[0] == scene.tripod.phi_range[0] and abs(phis[-1] - scene.tripod.phi_range[1]) < 1e-12
     )
     assert np.allclose(np.diff(phis)[:-1], scene.covering.phi_step)
-    swept = sweep(scene, ws.inner)
+    swept = sweep_certain(scene, ws.inner_points)
+    possible = sweep_possible(scene, ws.inner | ws.boundary)
     x = random_feasible(scene, 5000, seed=5)
     t = scene.tripod
     for phi in phis[::9]:
         q = np.c_[x, np.full(len(x), phi)]
         op = tripod_points(q, t.platform_radius, t.base_radius, t.tool_offset)[:, 1, 7]
+        assert possible.contains(op).all()
         near = swept.dilated(scene.covering.delta * 1.8).contains(op)
         assert near.mean() > 0.999
+    # one tilt alone: the moved proven points, and the moved cells cover them
     rot, tr = frame1_transform(float(phis[3]))
-    moved = ws.inner.transformed(rot, tr, frame="frame0")
+    moved = VoxelSet.from_points(ws.inner_points @ rot.T + tr, ws.inner.delta)
     assert (moved - swept).is_empty
+    assert (swept - possible).is_empty
 
 
 def test_store_round_trip_stale_and_damaged(tmp_path, scene):

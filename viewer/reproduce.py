@@ -350,7 +350,7 @@ class Reproduction:
 
     def step_det_sweep(self, progress: Progress) -> None:
         """Rows 3-5: det J < 0 (with the technological area), det J > 0, the φ sweep."""
-        from coverings.layers import phi_values, sweep
+        from coverings.layers import phi_values, sweep_certain, sweep_possible
 
         sc = self.scene
         neg = self._workspace(sc, -1, area=True, progress=lambda f, m: progress(0.5 * f, m))
@@ -365,11 +365,11 @@ class Reproduction:
         self.r["det_union_certain"] = _vox_vol(neg.inner | pos.inner)
         self.r["det_by_tilt"] = det_sign_by_tilt(sc)
         progress(0.8, "φ sweep of the workspace")
-        w_in = sweep(sc, neg.inner)
-        w_poss = sweep(sc, neg.inner | neg.boundary)
+        w_in = sweep_certain(sc, neg.inner_points)
+        w_poss = sweep_possible(sc, neg.inner | neg.boundary) | w_in
         progress(0.9, "φ sweep of the technological area")
-        a_in = sweep(sc, neg.area_inner)
-        a_poss = sweep(sc, neg.area_inner | neg.area_boundary)
+        a_in = sweep_certain(sc, neg.area_points)
+        a_poss = sweep_possible(sc, neg.area_inner | neg.area_boundary) | a_in
         phis = phi_values(sc)
         self.r["swept"] = {
             "certain": _vox_vol(w_in), "possible": _vox_vol(w_poss),
@@ -470,7 +470,7 @@ class Reproduction:
     def step_problem2(self, progress: Progress) -> None:
         """Problem 2 with the scene's own constraints (det J < 0, joint-angle limits), the
         tripod's area at the problem-1 tilt φ (and, for comparison, swept over φ)."""
-        from coverings.layers import sweep
+        from coverings.layers import sweep_possible
         from coverings.placement import PlacementChecker, placement_areas
         from coverings.store import Layer, load_layers
         from coverings.workspace import tripod_workspace
@@ -525,7 +525,7 @@ class Reproduction:
                 "closest_mm": (r0.closest / MM).round(1).tolist(),
             })  # fmt: skip
         progress(0.8, "swept tripod area")
-        swept = sweep(sc, ws.area_inner | ws.area_boundary)
+        swept = sweep_possible(sc, ws.area_inner | ws.area_boundary)
         sw_checker = PlacementChecker(sc, swept, ser)
         swept_cases = []
         for expect, pose in self._named(_P2_EXPECT):

@@ -1,0 +1,187 @@
+"""Moving voxel sets into another frame, for a list of rigid motions ``y = R_k x + t_k``, with
+the guarantee each kind of set needs (the φ sweep of :mod:`coverings.layers`, eq. 18).
+
+* :func:`sweep_points` — *certain* sets: the voxels holding a moved proven point. Each result
+  voxel holds ``R_k p + t_k`` for a point ``p`` given (a reachable O' or a link point of a
+  configuration proven feasible), so it holds a reachable point; cell centres are never moved
+  (a cell centre need not be reachable).
+* :func:`sweep_cells_outer` — *possible* sets: every voxel that meets a moved cell (closed
+  cube of side δ) of the set, decided exactly by the separating-axis test of two boxes with a
+  tolerance far above rounding error. If the set holds every point of a region, the result
+  holds every moved point of it: a guaranteed outer set for the motions given.
+
+Both mark a dense boolean grid over the bounding box of the moved set (one byte per voxel) in
+parallel; marks are idempotent, so the result does not depend on the thread count.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .voxels import VoxelSet
+
+__all__ = ["SAT_TOLERANCE", "sweep_cells_outer", "sweep_points"]
+
+#: Slack [m] of the separating-axis test: a moved cell and a voxel closer than this count as
+#: meeting (rounding errors of the test are ~1e-15 m at the cell's scale).
+SAT_TOLERANCE = 1e-9
+
+
+def _motions(rotations, translations) -> tuple[np.ndarray, np.ndarray]:
+    rot = np.ascontiguousarray(rotations, dtype=np.float64)
+    tr = np.ascontiguousarray(translations, dtype=np.float64)
+    if rot.ndim != 3 or rot.shape[1:] != (3, 3) or tr.shape != (rot.shape[0], 3):
+        raise ValueError(
+            f"rotations must be (K, 3, 3) and translations (K, 3), got {rot.shape}, {tr.shape}"
+        )
+    if rot.shape[0] == 0:
+        raise ValueError("at least one motion is needed")
+    if not (np.isfinite(rot).all() and np.isfinite(tr).all()):
+        raise ValueError("rotations and translations must be finite")
+    err = np.abs(np.einsum("kji,kjl->kil", rot, rot) - np.eye(3)).max()
+    if err > 1e-9 or (np.linalg.det(rot) < 0).any():
+        raise ValueError(f"rotations must be proper rotation matrices (|RᵀR - I| = {err:.2e})")
+    return rot, tr
+
+
+def _grid_for(lo: np.ndarray, hi: np.ndarray, rot, tr, delta: float, pad: float):
+    """Index origin and shape of a grid holding every moved point of the box [lo, hi] (m)."""
+    corners = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])
+                        for c in (lo[2], hi[2])])  # fmt: skip
+    moved = np.einsum("kij,nj->kni", rot, corners) + tr[:, None, :]
+    m_lo = moved.reshape(-1, 3).min(0) - pad
+    m_hi = moved.reshape(-1, 3).max(0) + pad
+    org = np.floor(m_lo / delta + 0.5).astype(np.int64) - 1
+    top = np.floor(m_hi / delta + 0.5).astype(np.int64) + 1
+    return org, tuple(int(v) for v in top - org + 1)
+
+
+@njit(cache=True, parallel=True)
+def _kernel_mark_points(points, rot, tr, delta, org, mask):
+    """Mark the voxel of R_k p + t_k for every point and motion; returns #points off the grid."""
+    lost = np.zeros(points.shape[0], np.int64)
+    for n in prange(points.shape[0]):
+        x = points[n, 0]
+        y = points[n, 1]
+        z = points[n, 2]
+        for k in range(rot.shape[0]):
+            q0 = rot[k, 0, 0] * x + rot[k, 0, 1] * y + rot[k, 0, 2] * z + tr[k, 0]
+            q1 = rot[k, 1, 0] * x + rot[k, 1, 1] * y + rot[k, 1, 2] * z + tr[k, 1]
+            q2 = rot[k, 2, 0] * x + rot[k, 2, 1] * y + rot[k, 2, 2] * z + tr[k, 2]
+            i = np.int64(math.floor(q0 / delta + 0.5)) - org[0]
+            j = np.int64(math.floor(q1 / delta + 0.5)) - org[1]
+            c = np.int64(math.floor(q2 / delta + 0.5)) - org[2]
+            if 0 <= i < mask.shape[0] and 0 <= j < mask.shape[1] and 0 <= c < mask.shape[2]:
+                mask[i, j, c] = True
+            else:
+                lost[n] += 1
+    return lost.sum()
+
+
+def sweep_points(points, rotations, translations, delta: float, *, frame=None) -> VoxelSet:
+    """Voxels (step δ [m]) holding ``R_k p + t_k`` for a point p of ``points`` (N, 3) [m] and a
+    motion k (``rotations`` (K, 3, 3), ``translations`` (K, 3) [m]); voxel index
+    ``floor(y/δ + 0.5)`` as :meth:`VoxelSet.from_points`."""
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must be (N, 3), got {pts.shape}")
+    if not np.isfinite(pts).all():
+        raise ValueError("points must be finite")
+    rot, tr = _motions(rotations, translations)
+    if pts.shape[0] == 0:
+        return VoxelSet.empty(delta, frame=frame)
+    org, shape = _grid_for(pts.min(0), pts.max(0), rot, tr, delta, 0.0)
+    mask = np.zeros(shape, np.bool_)
+    lost = _kernel_mark_points(pts, rot, tr, float(delta), org, mask)
+    if lost:
+        raise RuntimeError(f"{lost} moved points fell outside the grid (bug)")
+    return VoxelSet.from_dense(mask, org, delta, frame=frame)
+
+
+@njit(cache=True, inline="always")
+def _boxes_meet(d0, d1, d2, R, k, a, tol):
+    """Do the closed cube of half side a, axes = columns of R[k], centred at -d, and the
+    axis-aligned cube of half side a centred at 0 meet (separating-axis test, 15 axes)?"""
+    d = (d0, d1, d2)
+    for i in range(3):  # the voxel's axes
+        rb = a * (abs(R[k, i, 0]) + abs(R[k, i, 1]) + abs(R[k, i, 2]))
+        if abs(d[i]) > a + rb + tol:
+            return False
+    for j in range(3):  # the moved cell's axes
+        s = d[0] * R[k, 0, j] + d[1] * R[k, 1, j] + d[2] * R[k, 2, j]
+        ra = a * (abs(R[k, 0, j]) + abs(R[k, 1, j]) + abs(R[k, 2, j]))
+        if abs(s) > ra + a + tol:
+            return False
+    for i in range(3):  # cross products of an axis of each
+        i1 = (i + 1) % 3
+        i2 = (i + 2) % 3
+        for j in range(3):
+            j1 = (j + 1) % 3
+            j2 = (j + 2) % 3
+            ra = a * (abs(R[k, i2, j]) + abs(R[k, i1, j]))
+            rb = a * (abs(R[k, i, j2]) + abs(R[k, i, j1]))
+            if abs(d[i2] * R[k, i1, j] - d[i1] * R[k, i2, j]) > ra + rb + tol:
+                return False
+    return True
+
+
+@njit(cache=True, parallel=True)
+def _kernel_mark_cells(ijk, rot, tr, delta, tol, org, mask):
+    """Mark every voxel meeting a moved cell; returns #candidate voxels off the grid."""
+    a = 0.5 * delta
+    lost = np.zeros(ijk.shape[0], np.int64)
+    for n in prange(ijk.shape[0]):
+        x = ijk[n, 0] * delta
+        y = ijk[n, 1] * delta
+        z = ijk[n, 2] * delta
+        for k in range(rot.shape[0]):
+            c0 = rot[k, 0, 0] * x + rot[k, 0, 1] * y + rot[k, 0, 2] * z + tr[k, 0]
+            c1 = rot[k, 1, 0] * x + rot[k, 1, 1] * y + rot[k, 1, 2] * z + tr[k, 1]
+            c2 = rot[k, 2, 0] * x + rot[k, 2, 1] * y + rot[k, 2, 2] * z + tr[k, 2]
+            e0 = a * (abs(rot[k, 0, 0]) + abs(rot[k, 0, 1]) + abs(rot[k, 0, 2])) + tol
+            e1 = a * (abs(rot[k, 1, 0]) + abs(rot[k, 1, 1]) + abs(rot[k, 1, 2])) + tol
+            e2 = a * (abs(rot[k, 2, 0]) + abs(rot[k, 2, 1]) + abs(rot[k, 2, 2])) + tol
+            i0 = np.int64(math.floor((c0 - e0) / delta - 0.5))
+            i1 = np.int64(math.ceil((c0 + e0) / delta + 0.5))
+            j0 = np.int64(math.floor((c1 - e1) / delta - 0.5))
+            j1 = np.int64(math.ceil((c1 + e1) / delta + 0.5))
+            m0 = np.int64(math.floor((c2 - e2) / delta - 0.5))
+            m1 = np.int64(math.ceil((c2 + e2) / delta + 0.5))
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    for m in range(m0, m1 + 1):
+                        if not _boxes_meet(i * delta - c0, j * delta - c1, m * delta - c2,
+                                           rot, k, a, tol):  # fmt: skip
+                            continue
+                        u = i - org[0]
+                        v = j - org[1]
+                        w = m - org[2]
+                        if (
+                            0 <= u < mask.shape[0]
+                            and 0 <= v < mask.shape[1]
+                            and (0 <= w < mask.shape[2])
+                        ):
+                            mask[u, v, w] = True
+                        else:
+                            lost[n] += 1
+    return lost.sum()
+
+
+def sweep_cells_outer(vox: VoxelSet, rotations, translations, *, frame=None) -> VoxelSet:
+    """Every voxel (same δ) meeting ``R_k C + t_k`` for a cell C (closed cube of side δ) of
+    ``vox`` and a motion k: holds every moved point of every cell (guaranteed outer set)."""
+    rot, tr = _motions(rotations, translations)
+    delta = vox.delta
+    if vox.is_empty:
+        return VoxelSet.empty(delta, frame=frame)
+    lo, hi = vox.bounds()
+    org, shape = _grid_for(lo, hi, rot, tr, delta, 2 * delta)
+    mask = np.zeros(shape, np.bool_)
+    ijk = np.ascontiguousarray(vox.to_indices())
+    lost = _kernel_mark_cells(ijk, rot, tr, float(delta), SAT_TOLERANCE, org, mask)
+    if lost:
+        raise RuntimeError(f"{lost} moved cells fell outside the grid (bug)")
+    return VoxelSet.from_dense(mask, org, delta, frame=frame)
