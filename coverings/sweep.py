@@ -5,10 +5,11 @@ the guarantee each kind of set needs (the φ sweep of :mod:`coverings.layers`, e
   voxel holds ``R_k p + t_k`` for a point ``p`` given (a reachable O' or a link point of a
   configuration proven feasible), so it holds a reachable point; cell centres are never moved
   (a cell centre need not be reachable).
-* :func:`sweep_cells_outer` — *possible* sets: every voxel that meets a moved cell (closed
-  cube of side δ) of the set, decided exactly by the separating-axis test of two boxes with a
-  tolerance far above rounding error. If the set holds every point of a region, the result
-  holds every moved point of it: a guaranteed outer set for the motions given.
+* :func:`sweep_cells_outer` — *possible* sets: every voxel that meets a moved cell of the
+  set, decided exactly by the separating-axis test of two boxes (cells and voxels are
+  half-open, so boxes that only touch do not meet: the identity maps a set onto itself).
+  If the set holds every point of a region, the result holds every moved point of it (to
+  rounding of the moved points, ~1e-16 relative): a guaranteed outer set for the motions.
 
 Both mark a dense boolean grid over the bounding box of the moved set (one byte per voxel) in
 parallel; marks are idempotent, so the result does not depend on the thread count.
@@ -23,11 +24,7 @@ from numba import njit, prange
 
 from .voxels import VoxelSet
 
-__all__ = ["SAT_TOLERANCE", "sweep_cells_outer", "sweep_points"]
-
-#: Slack [m] of the separating-axis test: a moved cell and a voxel closer than this count as
-#: meeting (rounding errors of the test are ~1e-15 m at the cell's scale).
-SAT_TOLERANCE = 1e-9
+__all__ = ["sweep_cells_outer", "sweep_points"]
 
 
 def _motions(rotations, translations) -> tuple[np.ndarray, np.ndarray]:
@@ -102,18 +99,20 @@ def sweep_points(points, rotations, translations, delta: float, *, frame=None) -
 
 
 @njit(cache=True, inline="always")
-def _boxes_meet(d0, d1, d2, R, k, a, tol):
-    """Do the closed cube of half side a, axes = columns of R[k], centred at -d, and the
-    axis-aligned cube of half side a centred at 0 meet (separating-axis test, 15 axes)?"""
+def _boxes_meet(d0, d1, d2, R, k, a):
+    """Do the open cube of half side a, axes = columns of R[k], centred at -d, and the
+    axis-aligned open cube of half side a centred at 0 meet (separating-axis test, 15 axes;
+    open: the half-open cells meet iff their interiors do, or they share a face the same way
+    up, which only the identity-like axes see and the half-open convention excludes)?"""
     d = (d0, d1, d2)
     for i in range(3):  # the voxel's axes
         rb = a * (abs(R[k, i, 0]) + abs(R[k, i, 1]) + abs(R[k, i, 2]))
-        if abs(d[i]) > a + rb + tol:
+        if abs(d[i]) >= a + rb:
             return False
     for j in range(3):  # the moved cell's axes
         s = d[0] * R[k, 0, j] + d[1] * R[k, 1, j] + d[2] * R[k, 2, j]
         ra = a * (abs(R[k, 0, j]) + abs(R[k, 1, j]) + abs(R[k, 2, j]))
-        if abs(s) > ra + a + tol:
+        if abs(s) >= ra + a:
             return False
     for i in range(3):  # cross products of an axis of each
         i1 = (i + 1) % 3
@@ -123,38 +122,40 @@ def _boxes_meet(d0, d1, d2, R, k, a, tol):
             j2 = (j + 2) % 3
             ra = a * (abs(R[k, i2, j]) + abs(R[k, i1, j]))
             rb = a * (abs(R[k, i, j2]) + abs(R[k, i, j1]))
-            if abs(d[i2] * R[k, i1, j] - d[i1] * R[k, i2, j]) > ra + rb + tol:
+            if abs(d[i2] * R[k, i1, j] - d[i1] * R[k, i2, j]) >= ra + rb and ra + rb > 0:
                 return False
     return True
 
 
 @njit(cache=True, parallel=True)
-def _kernel_mark_cells(ijk, rot, tr, delta, tol, org, mask):
-    """Mark every voxel meeting a moved cell; returns #candidate voxels off the grid."""
-    a = 0.5 * delta
+def _kernel_mark_cells(ijk, rot, tr, delta, org, mask):
+    """Mark every voxel meeting a moved cell; returns #candidate voxels off the grid.
+
+    Works in voxel units (index space), where the centres of the cells are integers: the
+    identity and integer shifts are then exact."""
+    a = 0.5
     lost = np.zeros(ijk.shape[0], np.int64)
     for n in prange(ijk.shape[0]):
-        x = ijk[n, 0] * delta
-        y = ijk[n, 1] * delta
-        z = ijk[n, 2] * delta
+        x = float(ijk[n, 0])
+        y = float(ijk[n, 1])
+        z = float(ijk[n, 2])
         for k in range(rot.shape[0]):
-            c0 = rot[k, 0, 0] * x + rot[k, 0, 1] * y + rot[k, 0, 2] * z + tr[k, 0]
-            c1 = rot[k, 1, 0] * x + rot[k, 1, 1] * y + rot[k, 1, 2] * z + tr[k, 1]
-            c2 = rot[k, 2, 0] * x + rot[k, 2, 1] * y + rot[k, 2, 2] * z + tr[k, 2]
-            e0 = a * (abs(rot[k, 0, 0]) + abs(rot[k, 0, 1]) + abs(rot[k, 0, 2])) + tol
-            e1 = a * (abs(rot[k, 1, 0]) + abs(rot[k, 1, 1]) + abs(rot[k, 1, 2])) + tol
-            e2 = a * (abs(rot[k, 2, 0]) + abs(rot[k, 2, 1]) + abs(rot[k, 2, 2])) + tol
-            i0 = np.int64(math.floor((c0 - e0) / delta - 0.5))
-            i1 = np.int64(math.ceil((c0 + e0) / delta + 0.5))
-            j0 = np.int64(math.floor((c1 - e1) / delta - 0.5))
-            j1 = np.int64(math.ceil((c1 + e1) / delta + 0.5))
-            m0 = np.int64(math.floor((c2 - e2) / delta - 0.5))
-            m1 = np.int64(math.ceil((c2 + e2) / delta + 0.5))
+            c0 = rot[k, 0, 0] * x + rot[k, 0, 1] * y + rot[k, 0, 2] * z + tr[k, 0] / delta
+            c1 = rot[k, 1, 0] * x + rot[k, 1, 1] * y + rot[k, 1, 2] * z + tr[k, 1] / delta
+            c2 = rot[k, 2, 0] * x + rot[k, 2, 1] * y + rot[k, 2, 2] * z + tr[k, 2] / delta
+            e0 = a * (abs(rot[k, 0, 0]) + abs(rot[k, 0, 1]) + abs(rot[k, 0, 2]))
+            e1 = a * (abs(rot[k, 1, 0]) + abs(rot[k, 1, 1]) + abs(rot[k, 1, 2]))
+            e2 = a * (abs(rot[k, 2, 0]) + abs(rot[k, 2, 1]) + abs(rot[k, 2, 2]))
+            i0 = np.int64(math.floor(c0 - e0 - 0.5))
+            i1 = np.int64(math.ceil(c0 + e0 + 0.5))
+            j0 = np.int64(math.floor(c1 - e1 - 0.5))
+            j1 = np.int64(math.ceil(c1 + e1 + 0.5))
+            m0 = np.int64(math.floor(c2 - e2 - 0.5))
+            m1 = np.int64(math.ceil(c2 + e2 + 0.5))
             for i in range(i0, i1 + 1):
                 for j in range(j0, j1 + 1):
                     for m in range(m0, m1 + 1):
-                        if not _boxes_meet(i * delta - c0, j * delta - c1, m * delta - c2,
-                                           rot, k, a, tol):  # fmt: skip
+                        if not _boxes_meet(i - c0, j - c1, m - c2, rot, k, a):
                             continue
                         u = i - org[0]
                         v = j - org[1]
@@ -171,8 +172,8 @@ def _kernel_mark_cells(ijk, rot, tr, delta, tol, org, mask):
 
 
 def sweep_cells_outer(vox: VoxelSet, rotations, translations, *, frame=None) -> VoxelSet:
-    """Every voxel (same δ) meeting ``R_k C + t_k`` for a cell C (closed cube of side δ) of
-    ``vox`` and a motion k: holds every moved point of every cell (guaranteed outer set)."""
+    """Every voxel (same δ) meeting ``R_k C + t_k`` for a cell C (half-open cube of side δ)
+    of ``vox`` and a motion k: holds every moved point of every cell (guaranteed outer set)."""
     rot, tr = _motions(rotations, translations)
     delta = vox.delta
     if vox.is_empty:
@@ -181,7 +182,7 @@ def sweep_cells_outer(vox: VoxelSet, rotations, translations, *, frame=None) -> 
     org, shape = _grid_for(lo, hi, rot, tr, delta, 2 * delta)
     mask = np.zeros(shape, np.bool_)
     ijk = np.ascontiguousarray(vox.to_indices())
-    lost = _kernel_mark_cells(ijk, rot, tr, float(delta), SAT_TOLERANCE, org, mask)
+    lost = _kernel_mark_cells(ijk, rot, tr, float(delta), org, mask)
     if lost:
         raise RuntimeError(f"{lost} moved cells fell outside the grid (bug)")
     return VoxelSet.from_dense(mask, org, delta, frame=frame)

@@ -1,0 +1,97 @@
+"""coverings.sweep against obvious references: moved points voxelised one by one; moved cells
+against a linear-programming test of "some point of the cell lands in the voxel"."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+from scipy.spatial.transform import Rotation
+
+from coverings.sweep import sweep_cells_outer, sweep_points
+from coverings.voxels import VoxelSet
+
+DELTA = 0.01
+
+
+def motions(seed, k):
+    rng = np.random.default_rng(seed)
+    rot = Rotation.random(k, random_state=seed).as_matrix()
+    if k > 1:  # include rotations about y (the tilt) and the identity
+        c, s = np.cos(0.3), np.sin(0.3)
+        rot[0] = np.eye(3)
+        rot[1] = [[c, 0, -s], [0, 1, 0], [s, 0, c]]
+    return rot, rng.normal(scale=0.05, size=(k, 3))
+
+
+def lp_meets(ijk_cell, ijk_vox, rot, tr, delta, tol):
+    """Is there x in the cell with R x + t in the voxel, both widened by tol (shrunk if < 0)?"""
+    lo_c, hi_c = (ijk_cell - 0.5) * delta - tol, (ijk_cell + 0.5) * delta + tol
+    lo_v, hi_v = (ijk_vox - 0.5) * delta - tol, (ijk_vox + 0.5) * delta + tol
+    a_ub = np.vstack([rot, -rot])
+    b_ub = np.concatenate([hi_v - tr, tr - lo_v])
+    res = linprog(np.zeros(3), A_ub=a_ub, b_ub=b_ub, bounds=list(zip(lo_c, hi_c, strict=True)))
+    return res.status == 0
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 4))
+def test_sweep_points_is_the_union_of_moved_points(seed, k):
+    rng = np.random.default_rng(seed)
+    pts = rng.normal(scale=0.1, size=(200, 3))
+    rot, tr = motions(seed, k)
+    ref = VoxelSet.from_points(
+        np.concatenate([pts @ r.T + t for r, t in zip(rot, tr, strict=True)]), DELTA
+    )
+    assert sweep_points(pts, rot, tr, DELTA) == ref
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 2))
+def test_sweep_cells_outer_is_exact(seed, k):
+    rng = np.random.default_rng(seed)
+    ijk = np.unique(rng.integers(-2, 3, size=(3, 3)), axis=0)
+    vox = VoxelSet.from_indices(ijk, DELTA)
+    rot, tr = motions(seed, k)
+    got = sweep_cells_outer(vox, rot, tr)
+    # every voxel meeting a moved cell (LP, tolerance below the kernel's) is in the result ...
+    lo, hi = got.index_bounds()
+    span = np.stack(np.meshgrid(*[np.arange(a - 1, b + 2) for a, b in zip(lo, hi, strict=True)],
+                                indexing="ij"), -1).reshape(-1, 3)  # fmt: skip
+    inside = got.contains_indices(span)
+    for v, isin in zip(span, inside, strict=True):
+        pairs = [(c, r, t) for c in ijk for r, t in zip(rot, tr, strict=True)]
+        if not isin:  # no cell's interior may reach a missing voxel's interior ...
+            assert not any(lp_meets(c, v, r, t, DELTA, -1e-9) for c, r, t in pairs), v
+        else:  # ... and every result voxel meets a moved cell
+            assert any(lp_meets(c, v, r, t, DELTA, 1e-9) for c, r, t in pairs), v
+    # the moved sample points of every cell are inside
+    g = (np.arange(5) / 4 - 0.5) * DELTA
+    offs = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    pts = (ijk[:, None, :] * DELTA + offs[None]).reshape(-1, 3)
+    for r, t in zip(rot, tr, strict=True):
+        assert got.contains(pts @ r.T + t).all()
+
+
+def test_bad_motions_are_refused():
+    vox = VoxelSet.from_indices([[0, 0, 0]], DELTA)
+    with pytest.raises(ValueError, match="proper rotation"):
+        sweep_cells_outer(vox, -np.eye(3)[None], np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="translations"):
+        sweep_points(np.zeros((1, 3)), np.eye(3)[None], np.zeros((2, 3)), DELTA)
+    with pytest.raises(ValueError, match="at least one"):
+        sweep_points(np.zeros((1, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), DELTA)
+    with pytest.raises(ValueError, match="finite"):
+        sweep_points(np.full((1, 3), np.nan), np.eye(3)[None], np.zeros((1, 3)), DELTA)
+    assert sweep_cells_outer(VoxelSet.empty(DELTA), np.eye(3)[None], np.zeros((1, 3))).is_empty
+
+
+def test_the_identity_maps_a_set_onto_itself():
+    rng = np.random.default_rng(3)
+    vox = VoxelSet.from_indices(rng.integers(-5, 6, size=(40, 3)), DELTA)
+    assert sweep_cells_outer(vox, np.eye(3)[None], np.zeros((1, 3))) == vox
+    shift = np.array([[2 * DELTA, -DELTA, 0.0]])
+    moved = sweep_cells_outer(vox, np.eye(3)[None], shift)
+    assert moved == VoxelSet.from_indices(vox.to_indices() + [2, -1, 0], DELTA)
