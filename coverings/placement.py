@@ -35,6 +35,7 @@ from kinematics.params import MM, Box, Scene
 from kinematics.serial import serial_frame_pose
 
 from .edt import INF, squared_edt
+from .npz_file import CoveringFileError, read_verified, write_verified
 from .voxels import VoxelSet
 
 log = logging.getLogger(__name__)
@@ -355,45 +356,73 @@ def placement_areas(scene: Scene, layers: dict, *, swept: bool = False, phi: flo
     return tripod, serial
 
 
-def save_map(path, scene: Scene, xs, ys, lams, distance, thr: float, **meta) -> None:
-    """Placement map -> npz (schema, units, δ, parameter hash; no pickle)."""
-    import json
+MAP_SCHEMA = "multirobot.placement_map"
+#: Version of the placement-map file format. 2: with a content hash (version 1 had none).
+MAP_SCHEMA_VERSION = 2
+_MAP_ARRAYS = ("x", "y", "lam", "distance", "verdict")
+_RECOMPUTE = "recompute it with `multirobot placement --map`"
 
+
+def _map_params_hash(scene: Scene) -> str:
+    return scene.geometry_hash("tripod", "serial", "covering")
+
+
+def save_map(path, scene: Scene, xs, ys, lams, distance, thr: float, **meta) -> None:
+    """Placement map -> npz (schema, units, δ, parameter hash, content hash; no pickle):
+    x (nx,), y (ny,) [m], lam (nl,) [rad], distance (nl, nx, ny) [m] (-1 for +inf) and
+    verdict (nl, nx, ny) int8 codes."""
     info = {
-        "schema": "multirobot.placement_map",
-        "schema_version": 1,
+        **meta,
+        "schema": MAP_SCHEMA,
+        "schema_version": MAP_SCHEMA_VERSION,
         "units": "m, rad",
         "scene": scene.name,
-        "params_hash": scene.geometry_hash("tripod", "serial", "covering"),
+        "params_hash": _map_params_hash(scene),
         "delta": scene.covering.delta,
         "threshold": thr,
         "verdict_codes": {"intersect": INTERSECT, "possible": POSSIBLE, "safe": SAFE},
-        **meta,
     }
     d = np.asarray(distance, dtype=np.float64)
-    np.savez_compressed(
-        path, x=np.asarray(xs), y=np.asarray(ys), lam=np.asarray(lams),
-        distance=np.where(np.isfinite(d), d, -1.0), verdict=classify_map(d, thr).astype(np.int8),
-        meta=np.array(json.dumps(info, allow_nan=False)),
+    arrays = {k: np.asarray(v, dtype=np.float64) for k, v in (("x", xs), ("y", ys), ("lam", lams))}
+    arrays["distance"] = np.where(np.isfinite(d), d, -1.0)
+    arrays["verdict"] = classify_map(d, thr).astype(np.int8)
+    write_verified(path, info, arrays)
+
+
+def load_map(path, scene: Scene | None = None) -> dict:
+    """Read a placement map written by :func:`save_map` (distance +inf beyond the index);
+    with ``scene``, also check it was computed from the scene's current parameters. Raises
+    :class:`~coverings.npz_file.CoveringFileError` naming the file and saying it is
+    missing, damaged, edited or damaged, or stale."""
+    meta, data = read_verified(
+        path, schema=MAP_SCHEMA, version=MAP_SCHEMA_VERSION, names=_MAP_ARRAYS,
+        what="placement map file", remedy=_RECOMPUTE,
     )  # fmt: skip
-
-
-def load_map(path) -> dict:
-    """Read a placement map written by :func:`save_map` (distance +inf beyond the index)."""
-    import json
-
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-        meta = json.loads(str(data["meta"]))
-    except (OSError, ValueError, KeyError) as exc:
-        raise ValueError(f"{path}: not a readable placement map ({exc})") from exc
-    if meta.get("schema") != "multirobot.placement_map" or meta.get("schema_version") != 1:
-        raise ValueError(f"{path}: not a placement map of schema version 1")
-    d = data["distance"]
-    data["distance"] = np.where(d < 0, np.inf, d)
-    data["meta"] = meta
-    return data
+    x, y, lam, d, ver = (data[k] for k in _MAP_ARRAYS)
+    thr = meta.get("threshold")
+    shape = (len(lam), len(x), len(y)) if x.ndim == y.ndim == lam.ndim == 1 else None
+    why = None
+    if any(a.dtype != np.float64 for a in (x, y, lam, d)) or ver.dtype != np.int8:
+        why = "array dtypes"
+    elif shape is None or d.shape != shape or ver.shape != shape:
+        why = f"array shapes x {x.shape}, y {y.shape}, lam {lam.shape}, distance {d.shape}"
+    elif not all(np.isfinite(a).all() for a in (x, y, lam)) or not ((d >= 0) | (d == -1)).all():
+        why = "non-finite grid or negative distance"
+    elif not isinstance(thr, (int, float)) or isinstance(thr, bool) or not math.isfinite(thr):
+        why = f"threshold {thr!r}"
+    else:
+        d = np.where(d < 0, np.inf, d)
+        if not np.array_equal(ver, classify_map(d, thr)):
+            why = "verdicts disagree with the distances"
+    if why is not None:
+        raise CoveringFileError(f"{path}: damaged — {why}; {_RECOMPUTE}")
+    if scene is not None and meta.get("params_hash") != _map_params_hash(scene):
+        raise CoveringFileError(
+            f"{path}: stale — computed from other tripod/serial/covering parameters (hash "
+            f"{meta.get('params_hash')} != {_map_params_hash(scene)} of scene "
+            f"{scene.name!r}); {_RECOMPUTE}"
+        )
+    return {"x": x, "y": y, "lam": lam, "distance": d, "verdict": ver, "meta": meta}
 
 
 def render_map_png(path, data: dict, *, tripod_footprint=None) -> None:

@@ -10,9 +10,9 @@ metadata, :func:`content_hash`). Loading checks all of them and raises
 * **stale** — the file is intact but was computed for other scene parameters, by another
   version of the covering algorithm, or in an older file format (no content hash).
 
-The reader decodes the zip and ``.npy`` members itself (:func:`_read_members`: CRC-checked,
-sizes checked before any allocation, no pickle), so no corruption reaches the caller as
-another exception.
+The hash, the atomic writer and the strict reader are :mod:`coverings.npz_file`'s (zip and
+``.npy`` members decoded by our own code: CRC-checked, sizes checked before any allocation, no
+pickle), so no corruption reaches the caller as another exception.
 
 A layer is a pair of voxel sets: *inner* voxels contain a point proven reachable (by a
 configuration from an inner box of the covering), *boundary* voxels contain only points of
@@ -24,13 +24,8 @@ arm's horizontal direction, z up, origin at A').
 
 from __future__ import annotations
 
-import hashlib
-import io
-import json
 import logging
-import math
 import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,6 +35,10 @@ import numpy as np
 from kinematics.config import ASSETS
 from kinematics.params import Scene
 
+from .npz_file import HASH_KEY as HASH_KEY  # re-exported: the layer API names them
+from .npz_file import CoveringFileError as CoveringFileError
+from .npz_file import content_hash as content_hash
+from .npz_file import read_verified, write_verified
 from .voxels import VoxelSet
 
 log = logging.getLogger(__name__)
@@ -67,17 +66,7 @@ LAYERS: dict[str, tuple[str, tuple[str, ...]]] = {
 _KEYS = ("xs", "x_ptr", "ys", "y_ptr", "runs")
 #: The arrays of a layer file besides ``meta``: ``inner_xs``, ..., ``boundary_runs`` (int64).
 _ARRAYS = tuple(f"{part}_{k}" for part in ("inner", "boundary") for k in _KEYS)
-#: Metadata key of the content hash (excluded from what it hashes).
-HASH_KEY = "content_sha256"
-#: Largest decompressed zip member read [bytes]; a header claiming more is damage.
-MAX_MEMBER_BYTES = 1 << 30
 _REGENERATE = "regenerate it with `multirobot covering`"
-
-
-class CoveringFileError(ValueError):
-    """A layer file is missing, damaged (cannot be decoded), edited or damaged (its content
-    hash does not match), not a layer file, or stale for the scene; the message names the
-    file and says which."""
 
 
 @dataclass(frozen=True)
@@ -147,95 +136,8 @@ def save_layer(layer: Layer, path: str | os.PathLike, scene: Scene, **extra: Any
     for part, vox in (("inner", layer.inner), ("boundary", layer.boundary)):
         for k in _KEYS:
             arrays[f"{part}_{k}"] = np.ascontiguousarray(getattr(vox, k), dtype="<i8")
-    meta.pop(HASH_KEY, None)
-    meta = json.loads(json.dumps(meta, allow_nan=False))  # the form load will see
-    meta[HASH_KEY] = content_hash(meta, arrays)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "wb") as fh:
-        np.savez_compressed(fh, meta=np.array(json.dumps(meta, allow_nan=False)), **arrays)  # type: ignore[arg-type]
-    os.replace(tmp, path)  # never leave a half-written file under the real name
+    meta = write_verified(path, meta, arrays)
     log.info("wrote %s (%d inner, %d boundary voxels)", path, *meta["counts"])
-
-
-def content_hash(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> str:
-    """SHA-256 (hex) of a canonical serialisation of a layer file's content: the metadata
-    without :data:`HASH_KEY` as sorted compact JSON, then each array in name order as its
-    name, dtype string, shape and C-order bytes; every piece length-prefixed."""
-    h = hashlib.sha256(b"multirobot.layer content\0")
-
-    def put(b: bytes) -> None:
-        h.update(len(b).to_bytes(8, "little"))
-        h.update(b)
-
-    body = {k: v for k, v in meta.items() if k != HASH_KEY}
-    put(json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False).encode())
-    for name in sorted(arrays):
-        a = np.ascontiguousarray(arrays[name])
-        put(json.dumps([name, a.dtype.str, list(a.shape)]).encode())
-        put(a.tobytes())
-    return h.hexdigest()
-
-
-class _Undecodable(Exception):
-    """Internal: the bytes of a layer file do not decode (reported as "damaged")."""
-
-
-def _parse_npy(raw: bytes, member: str) -> np.ndarray:
-    """One ``.npy`` member → array, with the data size checked against the header first."""
-    fp = io.BytesIO(raw)
-    version = np.lib.format.read_magic(fp)
-    if version == (1, 0):
-        shape, fortran, dtype = np.lib.format.read_array_header_1_0(fp)
-    elif version == (2, 0):
-        shape, fortran, dtype = np.lib.format.read_array_header_2_0(fp)
-    else:
-        raise _Undecodable(f"member {member!r}: .npy format version {version}")
-    if fortran or dtype.hasobject or any(n < 0 for n in shape):
-        raise _Undecodable(f"member {member!r}: header {dtype}, shape {shape}, fortran {fortran}")
-    nbytes = math.prod(shape) * dtype.itemsize
-    if len(raw) - fp.tell() != nbytes:
-        raise _Undecodable(
-            f"member {member!r}: {len(raw) - fp.tell()} data bytes, header says {nbytes}"
-        )
-    flat = np.frombuffer(raw, dtype=dtype, count=math.prod(shape), offset=fp.tell())
-    return flat.reshape(shape)
-
-
-def _read_members(path: Path) -> tuple[dict[str, np.ndarray], list[str]]:
-    """Decode a layer file's zip: (``meta`` and :data:`_ARRAYS` members present, as arrays;
-    names of any other members, not decoded). Member data are CRC-checked by zipfile and
-    sizes checked before any allocation. Raises :class:`CoveringFileError` ("damaged") if the
-    bytes do not decode — never another exception."""
-    ours = {f"{m}.npy" for m in ("meta", *_ARRAYS)}
-    try:
-        with zipfile.ZipFile(path) as zf:
-            infos = zf.infolist()
-            names = [i.filename for i in infos]
-            if len(set(names)) != len(names):
-                raise _Undecodable("duplicate zip members")
-            out: dict[str, np.ndarray] = {}
-            for info in infos:
-                if info.filename not in ours:
-                    continue
-                if info.file_size > MAX_MEMBER_BYTES:
-                    raise _Undecodable(f"member {info.filename!r}: {info.file_size} bytes")
-                out[info.filename[:-4]] = _parse_npy(zf.read(info), info.filename)
-    except Exception as exc:  # any failure to decode the bytes (zlib, zip, CRC, npy) is damage
-        kind = type(exc)
-        name = (
-            kind.__name__ if kind.__module__ == "builtins" else f"{kind.__module__}.{kind.__name__}"
-        )
-        why = str(exc) if isinstance(exc, _Undecodable) else f"{name}: {exc}"
-        raise CoveringFileError(
-            f"{path}: damaged — cannot be decoded ({why}); {_REGENERATE}"
-        ) from exc
-    return out, sorted(set(names) - ours)
-
-
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"non-finite number {name} in metadata")
 
 
 def load_layer(
@@ -245,63 +147,17 @@ def load_layer(
     parameters; with ``name``, that it holds that layer. Raises :class:`CoveringFileError`
     naming the file and saying it is missing, damaged, edited or damaged, or stale."""
     path = Path(path)
-    if not path.exists():
-        raise CoveringFileError(f"{path}: missing")
-    data, others = _read_members(path)
-    if "meta" not in data:
-        raise CoveringFileError(f"{path}: damaged — no metadata; {_REGENERATE}")
-    if data["meta"].shape != () or data["meta"].dtype.kind != "U":
-        raise CoveringFileError(
-            f"{path}: damaged — metadata is {data['meta'].dtype} {data['meta'].shape}"
-        )
-    try:
-        meta = json.loads(str(data["meta"][()]), parse_constant=_reject_constant)
-    except (ValueError, RecursionError) as exc:
-        raise CoveringFileError(f"{path}: damaged metadata ({exc}); {_REGENERATE}") from exc
-    if not isinstance(meta, dict):
-        raise CoveringFileError(f"{path}: damaged metadata (not a JSON object)")
-    stored = meta.get(HASH_KEY)
-    if stored is None:
-        if meta.get("schema") != SCHEMA:
-            raise CoveringFileError(
-                f"{path}: not a layer file (schema {meta.get('schema')!r}, no content hash) — "
-                f"another program's file, or edited or damaged"
-            )
-        if isinstance(meta.get("schema_version"), int) and meta["schema_version"] < 2:
-            raise CoveringFileError(
-                f"{path}: stale — layer file format version {meta['schema_version']} (without "
-                f"content hash), this program reads version {SCHEMA_VERSION}; {_REGENERATE}"
-            )
-        raise CoveringFileError(
-            f"{path}: edited or damaged — no content hash in the metadata; {_REGENERATE}"
-        )
-    missing = [f"{k}.npy" for k in _ARRAYS if k not in data]
-    if missing:
-        raise CoveringFileError(f"{path}: damaged — zip members missing: {missing}; {_REGENERATE}")
-    if others:
-        raise CoveringFileError(
-            f"{path}: edited or damaged — unexpected zip members {others}; {_REGENERATE}"
-        )
-    arrays = {k: data[k] for k in _ARRAYS}
+    meta, arrays = read_verified(
+        path,
+        schema=SCHEMA,
+        version=SCHEMA_VERSION,
+        names=_ARRAYS,
+        what="layer file",
+        remedy=_REGENERATE,
+    )
     for k, a in arrays.items():
         if a.dtype != np.dtype("<i8"):
             raise CoveringFileError(f"{path}: damaged — array {k!r} has dtype {a.dtype}, not <i8")
-    got = content_hash(meta, arrays)
-    if stored != got:
-        raise CoveringFileError(
-            f"{path}: edited or damaged — content hash {got[:12]}… does not match the "
-            f"{str(stored)[:12]}… recorded in the file; {_REGENERATE}"
-        )
-    if meta.get("schema") != SCHEMA:
-        raise CoveringFileError(
-            f"{path}: not a layer file (schema {meta.get('schema')!r}) — damaged or another "
-            "program's file"
-        )
-    if meta.get("schema_version") != SCHEMA_VERSION:
-        raise CoveringFileError(
-            f"{path}: stale — layer file format version {meta.get('schema_version')}, this "
-            f"program reads version {SCHEMA_VERSION}; {_REGENERATE}"
-        )
     got_name = meta.get("layer")
     if (
         not isinstance(got_name, str)

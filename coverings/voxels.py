@@ -23,14 +23,13 @@ import json
 import logging
 import math
 import os
-import pickle
 import types
-import zipfile
-import zlib
 from typing import Any
 
 import numpy as np
 from numba import njit, prange
+
+from .npz_file import CoveringFileError, read_verified, write_verified
 
 __all__ = ["INDEX_MAX", "INDEX_MIN", "SCHEMA_VERSION", "VoxelSet"]
 
@@ -42,8 +41,8 @@ _MASK = (1 << _BITS) - 1
 #: Smallest and largest voxel index per axis (21-bit packed keys).
 INDEX_MIN = -_OFF
 INDEX_MAX = _OFF - 1
-#: Version of the ``.npz`` layout written by :meth:`VoxelSet.save`.
-SCHEMA_VERSION = 1
+#: Version of the ``.npz`` layout written by :meth:`VoxelSet.save` (2: with a content hash).
+SCHEMA_VERSION = 2
 _SCHEMA_NAME = "multirobot.voxelset"
 _ARRAY_KEYS = ("xs", "x_ptr", "ys", "y_ptr", "runs")
 _CHUNK_KEYS = 1 << 23  # voxel keys generated per chunk in transformed()
@@ -1185,7 +1184,8 @@ class VoxelSet:
     # persistence -------------------------------------------------------------------------------
 
     def save(self, path: str | os.PathLike, **metadata: Any) -> None:
-        """Write a compressed ``.npz`` (no pickle): the CSR arrays plus a JSON ``meta`` string.
+        """Write a compressed ``.npz`` (no pickle): the CSR arrays plus a JSON ``meta`` string,
+        with a content hash (:func:`coverings.npz_file.write_verified`).
 
         ``meta`` holds schema name/version, units "m", δ, frame, count, n_runs and the caller's
         keyword ``metadata`` (must be JSON-serialisable) under ``"user"``.
@@ -1201,19 +1201,10 @@ class VoxelSet:
             "user": metadata,
         }
         try:
-            text = json.dumps(meta, allow_nan=False)
+            json.dumps(meta, allow_nan=False)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"metadata must be JSON-serialisable: {exc}") from exc
-        with open(os.fspath(path), "wb") as fh:  # exact path: no ".npz" appended
-            np.savez_compressed(
-                fh,
-                xs=self._xs,
-                x_ptr=self._x_ptr,
-                ys=self._ys,
-                y_ptr=self._y_ptr,
-                runs=self._runs,
-                meta=np.array(text),
-            )
+        write_verified(path, meta, {k: getattr(self, f"_{k}") for k in _ARRAY_KEYS})
 
     @staticmethod
     def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
@@ -1224,10 +1215,11 @@ class VoxelSet:
     def load(
         cls, path: str | os.PathLike, *, return_metadata: bool = False
     ) -> VoxelSet | tuple[VoxelSet, dict[str, Any]]:
-        """Read a file written by :meth:`save` (``allow_pickle=False``) and validate it.
+        """Read a file written by :meth:`save` and validate it (content hash, schema, arrays).
 
-        Returns the set, or ``(set, user_metadata)`` if ``return_metadata``. A damaged,
-        foreign or wrong-schema file raises ``ValueError`` saying what is wrong.
+        Returns the set, or ``(set, user_metadata)`` if ``return_metadata``. A missing,
+        damaged, edited, foreign or older-format file raises
+        :class:`~coverings.npz_file.CoveringFileError` naming the file and saying which.
         """
         arrays, meta = _read_npz(path)
         try:
@@ -1235,14 +1227,16 @@ class VoxelSet:
             vox = cls.from_arrays(
                 xs, x_ptr, ys, y_ptr, runs, meta["delta"], frame=meta.get("frame")
             )
-        except ValueError as exc:
-            raise ValueError(f"voxel file {os.fspath(path)!r}: {exc}") from exc
-        if "count" in meta and meta["count"] != vox.count:
-            raise ValueError(
-                f"voxel file {os.fspath(path)!r}: metadata count {meta['count']} "
+        except (ValueError, TypeError, OverflowError) as exc:
+            raise CoveringFileError(f"{os.fspath(path)}: damaged voxels ({exc})") from exc
+        if meta.get("count") != vox.count:
+            raise CoveringFileError(
+                f"{os.fspath(path)}: damaged — metadata count {meta.get('count')!r} "
                 f"!= {vox.count} voxels in the arrays"
             )
         user = meta.get("user", {})
+        if not isinstance(user, dict):
+            raise CoveringFileError(f"{os.fspath(path)}: damaged — 'user' metadata not an object")
         return (vox, user) if return_metadata else vox
 
 
@@ -1251,59 +1245,24 @@ def _rebuild(xs, x_ptr, ys, y_ptr, runs, delta, frame) -> VoxelSet:
 
 
 def _read_npz(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """(arrays, metadata) of a saved set, hash and schema checked; the metadata's own fields
+    (units, δ, frame) checked too. Raises CoveringFileError."""
     name = os.fspath(path)
-    try:
-        with np.load(name, allow_pickle=False) as z:
-            keys = set(z.files)
-            missing = [k for k in (*_ARRAY_KEYS, "meta") if k not in keys]
-            if missing:
-                raise ValueError(
-                    f"voxel file {name!r}: missing key(s) {missing} (found {sorted(keys)})"
-                )
-            arrays = {k: z[k] for k in _ARRAY_KEYS}
-            meta_arr = z["meta"]
-    except (FileNotFoundError, IsADirectoryError, PermissionError):
-        raise
-    except ValueError as exc:
-        if str(exc).startswith("voxel file"):
-            raise
-        raise ValueError(f"voxel file {name!r} is unreadable ({exc})") from exc
-    except (
-        OSError,
-        EOFError,
-        KeyError,
-        zipfile.BadZipFile,
-        zlib.error,
-        pickle.UnpicklingError,
-    ) as exc:
-        raise ValueError(
-            f"voxel file {name!r} is damaged or not an .npz archive ({type(exc).__name__}: {exc})"
-        ) from exc
-    if meta_arr.dtype.kind != "U" or meta_arr.ndim != 0:
-        raise ValueError(f"voxel file {name!r}: 'meta' must be a JSON string")
-    try:
-        meta = json.loads(str(meta_arr))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"voxel file {name!r}: metadata is not valid JSON ({exc})") from exc
-    if not isinstance(meta, dict):
-        raise ValueError(f"voxel file {name!r}: metadata must be a JSON object")
-    if meta.get("schema") != _SCHEMA_NAME:
-        raise ValueError(f"voxel file {name!r}: schema {meta.get('schema')!r} != {_SCHEMA_NAME!r}")
-    ver = meta.get("schema_version")
-    if ver != SCHEMA_VERSION:
-        raise ValueError(
-            f"voxel file {name!r}: schema version {ver!r} != {SCHEMA_VERSION} "
-            "(written by an incompatible version)"
-        )
+    meta, arrays = read_verified(
+        path,
+        schema=_SCHEMA_NAME,
+        version=SCHEMA_VERSION,
+        names=_ARRAY_KEYS,
+        what="voxel file",
+        remedy="save the set again (VoxelSet.save)",
+    )
     if meta.get("units") != "m":
-        raise ValueError(f"voxel file {name!r}: units {meta.get('units')!r} != 'm'")
-    if "delta" not in meta:
-        raise ValueError(f"voxel file {name!r}: metadata has no 'delta'")
+        raise CoveringFileError(f"{name}: damaged — units {meta.get('units')!r}, expected 'm'")
     try:
         _check_delta(meta["delta"])
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"voxel file {name!r}: bad delta {meta['delta']!r}") from exc
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CoveringFileError(f"{name}: damaged — bad delta {meta.get('delta')!r}") from exc
     frame = meta.get("frame")
     if frame is not None and not isinstance(frame, str):
-        raise ValueError(f"voxel file {name!r}: frame must be a string or null")
+        raise CoveringFileError(f"{name}: damaged — frame must be a string or null")
     return arrays, meta

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from coverings.npz_file import CoveringFileError
 from coverings.placement import load_map, save_map
 from kinematics.params import DEG, MM
 from viewer.cell_view import CellView
@@ -58,8 +59,51 @@ def test_stale_map_is_refused(view, tmp_path):
     path = tmp_path / "old.npz"
     save_map(path, other, xs, ys, lams, d, 0.037)
     pm = PlacementMapView(view)
-    with pytest.raises(ValueError, match="stale"):
+    with pytest.raises(CoveringFileError, match="stale"):
         pm.load(path)
+
+
+@pytest.mark.parametrize("damage", ["flip", "truncate", "edit"])
+def test_broken_map_file_is_unavailable_with_the_reason(view, tmp_path, damage):
+    """A damaged (flipped compressed bytes, truncated) or hand-edited map file in the output
+    directory: the panel starts, says unavailable and why, and still computes a map."""
+    import io
+    import json
+    import zipfile
+
+    sc = view.scene
+    path = tmp_path / f"placement_map_{sc.name}.npz"
+    save_map(path, sc, *fake_map(sc, [0.0, 90 * DEG])[:4], 0.037)
+    raw = bytearray(path.read_bytes())
+    if damage == "flip":
+        with zipfile.ZipFile(path) as zf:
+            info = zf.getinfo("distance.npy")
+        off = info.header_offset
+        start = off + 30 + int.from_bytes(raw[off + 26 : off + 28], "little")
+        start += int.from_bytes(raw[off + 28 : off + 30], "little") + info.compress_size // 2
+        for i in range(start, start + 4):
+            raw[i] ^= 0xFF
+        path.write_bytes(bytes(raw))
+    elif damage == "truncate":
+        path.write_bytes(bytes(raw[: len(raw) // 2]))
+    else:
+        with zipfile.ZipFile(path) as zf:
+            members = {n: zf.read(n) for n in zf.namelist()}
+        meta = json.loads(str(np.load(io.BytesIO(members["meta.npy"]))))
+        meta["threshold"] = 0.05
+        buf = io.BytesIO()
+        np.lib.format.write_array(buf, np.array(json.dumps(meta)))
+        members["meta.npy"] = buf.getvalue()
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+            for n, b in members.items():
+                zf.writestr(n, b)
+    pm = PlacementMapView(view)
+    assert pm.data is None and not pm.clouds
+    text = pm.status.content
+    assert "unavailable" in text and str(path) in text, text
+    assert ("edited or damaged" if damage == "edit" else "damaged") in text, text
+    pm.toggle.value = True  # the panel still works
+    view.set_pose(lam=10 * DEG)
 
 
 def test_compute_map_from_shipped_layers(view):

@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import coverings.voxels as vx
+from coverings.npz_file import CoveringFileError, write_verified
 from coverings.voxels import INDEX_MAX, INDEX_MIN, VoxelSet
 
 try:
@@ -461,10 +462,10 @@ def _arrays(v: VoxelSet) -> dict:
     return {k: np.array(getattr(v, k)) for k in ("xs", "x_ptr", "ys", "y_ptr", "runs")}
 
 
-def _meta(v: VoxelSet, **over) -> np.ndarray:
+def _meta(v: VoxelSet, **over) -> dict:
     m = {
         "schema": "multirobot.voxelset",
-        "schema_version": 1,
+        "schema_version": vx.SCHEMA_VERSION,
         "units": "m",
         "delta": v.delta,
         "frame": None,
@@ -473,38 +474,46 @@ def _meta(v: VoxelSet, **over) -> np.ndarray:
         "user": {},
     }
     m.update(over)
-    return np.array(json.dumps(m))
+    return m
 
 
 def test_load_damaged_files(tmp_path):
+    """Corrupted bytes and edits are caught by the content hash (fuzzed in
+    tests/test_npz_file.py); files re-hashed after an edit (``write_verified``, a forger's
+    file) still meet the structural checks. Every problem is a CoveringFileError."""
     v = make([(0, 0, 0), (0, 0, 1), (0, 0, 5), (2, 1, 0), (2, 3, 3)])
     good = tmp_path / "good.npz"
     v.save(good)
     data = good.read_bytes()
-    # truncated
     (tmp_path / "trunc.npz").write_bytes(data[: len(data) // 2])
-    with pytest.raises(ValueError, match="damaged|unreadable"):
+    with pytest.raises(CoveringFileError, match="trunc.npz: damaged"):
         VoxelSet.load(tmp_path / "trunc.npz")
-    # not an archive
     (tmp_path / "text.npz").write_text("hello")
-    with pytest.raises(ValueError, match="voxel file"):
+    with pytest.raises(CoveringFileError, match="damaged"):
         VoxelSet.load(tmp_path / "text.npz")
+    # unhashed (older format or hand-made)
+    np.savez_compressed(tmp_path / "old.npz", meta=np.array(json.dumps(_meta(v, schema_version=1))),
+                        **_arrays(v))  # fmt: skip
+    with pytest.raises(CoveringFileError, match="stale — voxel file format version 1"):
+        VoxelSet.load(tmp_path / "old.npz")
     # missing key
     arrs = _arrays(v)
     del arrs["runs"]
-    np.savez_compressed(tmp_path / "miss.npz", meta=_meta(v), **arrs)
-    with pytest.raises(ValueError, match=r"missing key.*runs"):
+    write_verified(tmp_path / "miss.npz", _meta(v), arrs)
+    with pytest.raises(CoveringFileError, match=r"members missing.*runs"):
         VoxelSet.load(tmp_path / "miss.npz")
-    # wrong schema version / name / units / delta
+    # wrong schema version / name / units / delta / count
     for name, over, msg in [
-        ("ver", {"schema_version": 99}, "schema version 99 != 1"),
-        ("name", {"schema": "other"}, "schema"),
+        ("ver", {"schema_version": 99}, "stale — voxel file format version 99"),
+        ("name", {"schema": "other"}, "not a voxel file"),
         ("units", {"units": "mm"}, "units"),
         ("delta", {"delta": -1.0}, "delta"),
         ("count", {"count": 999}, "count"),
+        ("user", {"user": [1]}, "user"),
+        ("frame", {"frame": 3}, "frame"),
     ]:
-        np.savez_compressed(tmp_path / f"{name}.npz", meta=_meta(v, **over), **_arrays(v))
-        with pytest.raises(ValueError, match=msg):
+        write_verified(tmp_path / f"{name}.npz", _meta(v, **over), _arrays(v))
+        with pytest.raises(CoveringFileError, match=msg):
             VoxelSet.load(tmp_path / f"{name}.npz")
     # corrupted pointer arrays and runs
     for key, fix, msg in [
@@ -518,14 +527,14 @@ def test_load_damaged_files(tmp_path):
         out = fix(arrs[key])
         if out is not None:
             arrs[key] = out
-        np.savez_compressed(tmp_path / "bad.npz", meta=_meta(v), **arrs)
-        with pytest.raises(ValueError, match=msg):
+        write_verified(tmp_path / "bad.npz", _meta(v), arrs)
+        with pytest.raises(CoveringFileError, match=msg):
             VoxelSet.load(tmp_path / "bad.npz")
     # metadata that is not JSON
     np.savez_compressed(tmp_path / "js.npz", meta=np.array("{not json"), **_arrays(v))
-    with pytest.raises(ValueError, match="JSON"):
+    with pytest.raises(CoveringFileError, match="JSON|metadata"):
         VoxelSet.load(tmp_path / "js.npz")
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(CoveringFileError, match="missing"):
         VoxelSet.load(tmp_path / "nope.npz")
 
 
@@ -533,7 +542,7 @@ def test_load_refuses_pickle(tmp_path):
     v = make([(0, 0, 0)])
     arrs = _arrays(v)
     np.savez(tmp_path / "p.npz", meta=np.array([{"evil": 1}], dtype=object), **arrs)
-    with pytest.raises(ValueError, match="pickle"):
+    with pytest.raises(CoveringFileError, match="damaged"):
         VoxelSet.load(tmp_path / "p.npz")
 
 

@@ -61,21 +61,18 @@ class PlacementMapView:
         if path.exists():
             try:
                 self.load(path)
-            except ValueError as exc:
-                self.status.content = f"Map file not usable: {exc}"
+            except ValueError as exc:  # CoveringFileError: missing / damaged / edited / stale
+                log.warning("%s", exc)
+                self.status.content = f"Placement map unavailable: {exc}"
 
     # ------------------------------------------------------------------ API
 
     def load(self, path: str | Path) -> None:
-        """Show a map file written by ``multirobot placement --map``."""
+        """Show a map file written by ``multirobot placement --map``; a missing, damaged,
+        edited or stale file raises :class:`coverings.npz_file.CoveringFileError`."""
         from coverings.placement import load_map
 
-        data = load_map(path)
-        if data["meta"].get("params_hash") != self.view.scene.geometry_hash(
-            "tripod", "serial", "covering"
-        ):
-            raise ValueError(f"{path}: computed for other scene parameters (stale)")
-        self.attach(data)
+        self.attach(load_map(path, self.view.scene))
 
     def attach(self, data: dict) -> None:
         """Draw a map (dict as returned by :func:`coverings.placement.load_map`)."""
