@@ -97,9 +97,9 @@ from kinematics.tripod import det_k, joint_angle_cosines, leg_length, tool_point
 I = Interval(0.1, 0.2)
 Z = Interval(0.4, 0.41)
 leg_length(Z, I, I, I, I, 0.1, 0.4, 0)
-det_k(Z, I, I, I, I, 0.1, 0.4)
+det_k(Z, I, I, I, 0.1, 0.4)
 joint_angle_cosines(Z, I, I, I, I, 0.1, 0.4, 0)
-tool_point_closed(Z, I, I, I, I, 0.1)
+tool_point_closed(Z, I, I, I, I, 0.1, 0.05)
 """
 
 
