@@ -114,15 +114,17 @@ def _pair_exact(p, pairs, kind, ends, pts1, pts0, radii, g, obst):
             _pt(pts1, ends[b, 0]), _pt(pts1, ends[b, 1]),
         )  # fmt: skip
         return d - radii[a] - radii[b], s, t
-    if k == M.KIND_TURNTABLE:
+    # one inlined segment_box for both box kinds (it dominates the compile time)
+    if k == M.KIND_TURNTABLE:  # the turntable is axis-aligned in frame 1
+        pa = pts1
         lo = (g[M.G_TT_LO], g[M.G_TT_LO + 1], g[M.G_TT_LO + 2])
         hi = (g[M.G_TT_HI], g[M.G_TT_HI + 1], g[M.G_TT_HI + 2])
-        d, s = segment_box(_pt(pts1, ends[a, 0]), _pt(pts1, ends[a, 1]), lo, hi)
-        return d - radii[a], s, 0.0
-    j = b - M.TURNTABLE - 1
-    lo = (obst[j, 0], obst[j, 1], obst[j, 2])
-    hi = (obst[j, 3], obst[j, 4], obst[j, 5])
-    d, s = segment_box(_pt(pts0, ends[a, 0]), _pt(pts0, ends[a, 1]), lo, hi)
+    else:  # obstacles are axis-aligned in frame 0
+        pa = pts0
+        j = b - M.TURNTABLE - 1
+        lo = (obst[j, 0], obst[j, 1], obst[j, 2])
+        hi = (obst[j, 3], obst[j, 4], obst[j, 5])
+    d, s = segment_box(_pt(pa, ends[a, 0]), _pt(pa, ends[a, 1]), lo, hi)
     return d - radii[a], s, 0.0
 
 
@@ -215,6 +217,14 @@ def _chunk_points(q, i0, m, g, sc, P, P0, need0):
                 P0[k, 0, i] = p[0]
                 P0[k, 1, i] = p[1]
                 P0[k, 2, i] = p[2]
+
+
+@njit(cache=True, error_model="numpy")
+def _pose_points(q, i, g, sc, P, P0):
+    """Joint points of configuration i into P / P0 (:func:`_chunk_points` with one column).
+    Not inlined: the single-pose kernels (:func:`_detail_kernel`, :func:`_segments_kernel`)
+    share one compiled copy, which halves their compile time from an empty cache."""
+    _chunk_points(q, i, 1, g, sc, P, P0, True)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -409,7 +419,7 @@ def _detail_kernel(q, g, radii, pairs, kind, ends, obst, clear, closest):
     P0 = np.empty((12, 3, 1))
     c_tt = np.empty(3)
     for i in range(q.shape[0]):
-        _chunk_points(q, i, 1, g, sc, P, P0, True)
+        _pose_points(q, i, g, sc, P, P0)
         pts1 = P[:, :, 0]
         pts0 = P0[:, :, 0]
         sphi = sc[0, 2, 0]
@@ -575,7 +585,7 @@ def _segments_kernel(q, g, ends, out):
     P = np.empty((12, 3, 1))
     P0 = np.empty((12, 3, 1))
     for i in range(q.shape[0]):
-        _chunk_points(q, i, 1, g, sc, P, P0, True)
+        _pose_points(q, i, g, sc, P, P0)
         for L in range(ends.shape[0]):
             for e in range(2):
                 for j in range(3):
