@@ -4,7 +4,7 @@
   :func:`coverings.workspace.tripod_workspace`;
 * ``tripod_workspace_swept`` / ``tripod_area_swept`` (frame 0): the union over the tilt
   φ ∈ [φ_min, φ_max] in steps of ``covering.phi_step`` (paper: 0°-90°, 2°) of the frame-1
-  sets moved into frame 0 (eq. 18) by :mod:`coverings.sweep`: certain voxels from the moved
+  sets moved into frame 0 (eq. 18) by :mod:`coverings.phi_sweep`: certain voxels from the moved
   proven points behind the frame-1 certain sets (never from moved cell centres, which need
   not be reachable), possible voxels = every voxel meeting a moved frame-1 possible cell.
   Note: points far from the tilt axis move ρ·Δφ between two steps (20 mm at ρ = 0.6 m for
@@ -25,9 +25,9 @@ import numpy as np
 from kinematics.params import DEG, Scene
 from kinematics.tripod import frame1_transform
 
+from .phi_sweep import sweep_cells_outer, sweep_points
 from .serial_workspace import serial_workspace
 from .store import LAYERS, Layer, layer_path, save_layer
-from .sweep import sweep_cells_outer, sweep_points
 from .tripod_constraints import TripodConstraints
 from .voxels import VoxelSet
 from .workspace import tripod_workspace

@@ -1,4 +1,4 @@
-"""coverings.sweep against obvious references: moved points voxelised one by one; moved cells
+"""coverings.phi_sweep against obvious references: moved points voxelised one by one; moved cells
 against a linear-programming test of "some point of the cell lands in the voxel"."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 from scipy.spatial.transform import Rotation
 
-from coverings.sweep import sweep_cells_outer, sweep_points
+from coverings.phi_sweep import sweep_cells_outer, sweep_points
 from coverings.voxels import VoxelSet
 
 DELTA = 0.01
