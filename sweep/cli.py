@@ -59,14 +59,10 @@ def _sweep(sub: argparse._SubParsersAction) -> None:
     def run(args) -> int:
         from pathlib import Path
 
-        from kinematics.params import ConfigError
-
         from .run import run_sweep
         from .spec import load_spec
 
         spec = load_spec(args.spec)
-        if args.points_per_task is not None and args.points_per_task < 1:
-            raise ConfigError(f"--points-per-task = {args.points_per_task}: must be >= 1")
         out = Path(args.out) if args.out else Path("out") / "sweeps" / spec.name
         text = Path(args.spec).read_text(encoding="utf-8")
         with _executor(args) as ex:
@@ -141,7 +137,7 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
         type=number("deg", -3600, 3600),
         nargs=3,
         metavar=("MIN", "MAX", "STEP"),
-        default=(0.0, 345.0, 15.0),
+        default=(-180.0, 165.0, 15.0),  # the paper scene's λ range [-180, 180]°
         help="λ range and coarse step [deg]",
     )
     q.add_argument(
@@ -196,11 +192,11 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
         help="tripod workspace for the shared reach: swept over φ or at the pose's φ",
     )
     q.add_argument(
-        "--seeds", type=integer(1, 1000), default=3, help="coarse points refined (default 3)"
+        "--seeds", type=integer(1, 100), default=3, help="coarse points refined (default 3)"
     )
     q.add_argument(
         "--radius",
-        type=integer(0, 100),
+        type=integer(1, 5),
         default=2,
         help="final exhaustive neighbourhood, in final steps (default 2)",
     )
@@ -264,7 +260,7 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
             for i, e in enumerate(out["best"]):
                 lines.append(
                     f"  #{i + 1} x={e['x_mm']:g} mm y={e['y_mm']:g} mm λ={e['lambda_deg']:g}°: "
-                    f"Δ = {e['distance_mm']:.1f} mm ({e['verdict']}), shared reach "
+                    f"Δ = {_mm(e['distance_mm'])} ({e['verdict']}), shared reach "
                     f"{e['shared_reach_certain_voxels']} certain / "
                     f"{e['shared_reach_possible_voxels']} possible voxels, footprint "
                     f"{e['footprint_m2']:.3f} m²"
@@ -276,6 +272,11 @@ def _optimize(sub: argparse._SubParsersAction) -> None:
         return 0 if res.best else 1
 
     q.set_defaults(func=run)
+
+
+def _mm(v: float | None) -> str:
+    """A distance for the text report; None = beyond the checker's index margin."""
+    return "beyond the index margin" if v is None else f"{v:.1f} mm"
 
 
 def _evidence(row: dict) -> dict:

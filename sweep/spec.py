@@ -375,7 +375,10 @@ def spec_from_dict(
     version = top.integer("schema_version", 0, 10**6, SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
         raise SpecError(f"schema_version = {version}: this program reads {SCHEMA_VERSION}")
-    name = top.text("name", Path(source).stem) or "sweep"
+    default_name = re.sub(r"[^A-Za-z0-9_-]", "_", Path(source).stem).strip("_") or "sweep"
+    name = top.text("name", default_name) or default_name
+    if not _NAME_RE.match(name):  # it names the result folder out/sweeps/<name>
+        raise SpecError(f"name = {name!r}: must be letters, digits, '_' or '-'")
     scene_file = top.text("scene")
     scene_path = (base_dir / scene_file) if scene_file else DEFAULT_SCENE
     scene_text = _read_text(scene_path, "scene")

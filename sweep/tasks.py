@@ -141,7 +141,7 @@ def load_layers_if_current(scene: Scene, names: tuple[str, ...]) -> dict | None:
     layers = {}
     for name in names:
         try:
-            layers[name] = load_layer(layer_path(scene, name), scene)
+            layers[name] = load_layer(layer_path(scene, name), scene, name=name)
         except CoveringFileError:
             return None
     return layers

@@ -299,8 +299,10 @@ def test_cli_bad_input_exit_code_2(tmp_path, capsys):
     assert "min = 5 mm must be < max = 1 mm" in capsys.readouterr().err
     good = tmp_path / "good.toml"
     good.write_text(_toml(SPEC))
-    assert main(["sweep", str(good), "--workers", "0", "--out", str(tmp_path / "s")]) == 2
-    assert "--workers" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # refused while parsing, before any start-up
+        main(["sweep", str(good), "--workers", "0", "--out", str(tmp_path / "s")])
+    assert exit_.value.code == 2
+    assert "argument --workers: 0: allowed: an integer in [1, 1024]" in capsys.readouterr().err
     args = ["optimize", "placement", "--x-range-mm", "0", "100", "30", "--scheduler", "synchronous"]
     assert main(args) == 2
     assert "whole multiple" in capsys.readouterr().err

@@ -77,6 +77,7 @@ def test_shipped_sweeps_load():
         ),
         ({"outputs": {"trajectories": ["nope.toml"]}}, ["outputs.trajectories", "not found"]),
         ({"colour": "red"}, ["unknown key", "colour"]),
+        ({"name": "../elsewhere"}, ["name = '../elsewhere'", "letters, digits"]),
         ({"scene": "missing.toml"}, ["scene", "not found"]),
     ],
 )
