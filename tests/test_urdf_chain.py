@@ -4,6 +4,7 @@ capsule cache, the example-robot-data locator and bad input."""
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import math
 from pathlib import Path
 
@@ -221,6 +222,19 @@ def test_cache_hit_stale_and_garbage(tmp_path, monkeypatch):
     uc.load_urdf_chain(p, cache_dir=tmp_path)
     assert len(calls) == 3  # arm, slider, twin refitted; file rewritten
     assert file.read_text().startswith("{")
+
+    # an edited entry (a shrunk radius would break "the capsule contains the link") and a
+    # malformed one are not trusted: those links are refitted, the others come from the cache
+    data = json.loads(file.read_text())
+    data["links"]["arm"]["radius"] *= 0.5
+    del data["links"]["slider"]["p0"]
+    file.write_text(json.dumps(data))
+    calls.clear()
+    fixed = uc.load_urdf_chain(p, cache_dir=tmp_path)
+    assert len(calls) == 2
+    assert {c.link: c.capsule for c in fixed.capsules} == {
+        c.link: c.capsule for c in uc.load_urdf_chain(p).capsules
+    }
 
 
 # ----------------------------------------------------------------------------------------

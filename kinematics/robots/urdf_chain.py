@@ -60,7 +60,7 @@ log = logging.getLogger(__name__)
 
 FIXED, REVOLUTE, PRISMATIC = 0, 1, 2
 _TYPES = {"fixed": FIXED, "revolute": REVOLUTE, "continuous": REVOLUTE, "prismatic": PRISMATIC}
-CACHE_SCHEMA = 1
+CACHE_SCHEMA = 2  # 2: entries carry entry_sha256
 #: Version of the capsule fit and gap algorithms; part of every cache entry's hash.
 CAPSULE_ALGORITHM = "pca3x2-minvol-v1;gap-spacing-1mm"
 GAP_SPACING = 1e-3  # [m] sampling of the capsule surface for the gap bound
@@ -632,6 +632,39 @@ def _write_cache(file: Path, links: dict) -> None:
     os.replace(tmp, file)
 
 
+def _entry_sha256(digest: str, p0, p1, radius: float, gap: float) -> str:
+    """Hash of one cache entry's content: an edited capsule or gap is not trusted."""
+    text = json.dumps([digest, [float(v) for v in p0], [float(v) for v in p1], radius, gap])
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _cache_entry(digest: str, cap: Capsule, gap: float) -> dict:
+    return {
+        "hash": digest, "p0": list(cap.p0), "p1": list(cap.p1), "radius": cap.radius,
+        "gap_m": gap, "entry_sha256": _entry_sha256(digest, cap.p0, cap.p1, cap.radius, gap),
+    }  # fmt: skip
+
+
+def _cached_capsule(entry, digest: str, file, link: str) -> tuple[Capsule, float] | None:
+    """(capsule, gap) of a cache entry for geometry ``digest``, or None (recompute) when it
+    is absent, for other geometry, malformed or edited."""
+    if not isinstance(entry, dict) or entry.get("hash") != digest:
+        return None
+    try:
+        a, b = [float(v) for v in entry["p0"]], [float(v) for v in entry["p1"]]
+        radius, gap = float(entry["radius"]), float(entry["gap_m"])
+        ok = len(a) == 3 and len(b) == 3 and radius > 0 and gap >= 0
+        p0, p1 = (a[0], a[1], a[2]), (b[0], b[1], b[2])  # IndexError: caught below
+        ok = ok and bool(np.isfinite([*p0, *p1, radius, gap]).all())
+        ok = ok and entry.get("entry_sha256") == _entry_sha256(digest, p0, p1, radius, gap)
+    except (KeyError, TypeError, ValueError, IndexError):
+        ok = False
+    if not ok:
+        log.warning("capsule cache %s: entry of %s malformed or edited, recomputing", file, link)
+        return None
+    return Capsule(p0, p1, radius), gap
+
+
 def cache_file(cache_dir: str | Path, robot_name: str) -> Path:
     """Where the capsules of ``robot_name`` are cached in ``cache_dir``."""
     return Path(cache_dir) / f"{robot_name}.capsules.json"
@@ -659,10 +692,9 @@ def _link_capsules(path, robot, body_names, declared, cache_dir, package_dirs, n
         if el is None:
             continue
         digest = el.hash.hexdigest()
-        entry = cached.get(ln)
-        if entry is not None and entry.get("hash") == digest:
-            cap = Capsule(tuple(entry["p0"]), tuple(entry["p1"]), float(entry["radius"]))
-            gap = float(entry["gap_m"])
+        hit = _cached_capsule(cached.get(ln), digest, file, ln)
+        if hit is not None:
+            cap, gap = hit
         else:
             pts, rad = np.concatenate(el.points), np.concatenate(el.radii)
             cap = fit_capsule(pts, rad)
@@ -670,10 +702,7 @@ def _link_capsules(path, robot, body_names, declared, cache_dir, package_dirs, n
             log.info(
                 "capsule of %s/%s fitted: r = %.4f m, gap <= %.4f m", name, ln, cap.radius, gap
             )
-        fresh[ln] = {
-            "hash": digest, "p0": list(cap.p0), "p1": list(cap.p1),
-            "radius": cap.radius, "gap_m": gap,
-        }  # fmt: skip
+        fresh[ln] = _cache_entry(digest, cap, gap)
         out.append(LinkCapsule(ln, cap, "fitted", gap))
     if file is not None and fresh != cached:
         _write_cache(file, fresh)
