@@ -50,7 +50,6 @@ SCHEMA_VERSION = 2
 #: code changes the voxels a layer would get, so shipped files are recognised as stale: the
 #: parameter hash alone cannot see code changes.
 ALGORITHM_VERSION = 8
-FRAMES = ("frame0", "frame1", "serial")
 
 #: Every layer the tool computes: name -> (frame, scene parameter groups it depends on).
 LAYERS: dict[str, tuple[str, tuple[str, ...]]] = {
