@@ -23,7 +23,7 @@ from coverings.npz_file import HASH_KEY, CoveringFileError, content_hash
 from coverings.placement import MAP_SCHEMA_VERSION, load_map, save_map
 from coverings.voxels import SCHEMA_VERSION, VoxelSet
 from kinematics.config import load_scene
-from tests.test_store import edited_meta, members, npy, rezip
+from tests.test_store import edited_meta, members, mutate_members, npy, rezip
 
 HYP = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 KINDS = ("damaged", "edited", "stale")
@@ -324,22 +324,8 @@ def test_fuzz_edited_arrays(saved, scene, workdir, data):
 @given(data=st.data())
 def test_fuzz_zip_members_removed_added(saved, scene, workdir, data):
     kind, raw, content = saved
-    items = list(members(raw).items())
-    how = data.draw(st.sampled_from(["remove", "add", "duplicate", "rename", "reorder"]))
-    if how == "remove":
-        del items[data.draw(st.integers(0, len(items) - 1))]
-    elif how == "add":
-        name = data.draw(st.sampled_from(["extra.npy", "x.txt", "runs2.npy", "meta"]))
-        items.insert(data.draw(st.integers(0, len(items))), (name, npy(np.arange(3))))
-    elif how == "duplicate":
-        i = data.draw(st.integers(0, len(items) - 1))
-        items.insert(data.draw(st.integers(0, len(items))), items[i])
-    elif how == "rename":
-        i = data.draw(st.integers(0, len(items) - 1))
-        items[i] = (items[i][0].removesuffix(".npy") + ".bin", items[i][1])
-    else:
-        items = data.draw(st.permutations(items))
-    got = outcome(kind, rezip(items), workdir, scene)
+    how, mutated = mutate_members(raw, data, "runs2.npy")
+    got = outcome(kind, mutated, workdir, scene)
     if how == "reorder":  # the same content in another member order is the same file
         assert kind.same(got, content)
     else:

@@ -438,16 +438,15 @@ def test_fuzz_shifted_and_edited_arrays(saved, scene, workdir, data):
     assert "edited or damaged" in str(got) or "damaged" in str(got), str(got)
 
 
-@HYP
-@given(data=st.data())
-def test_fuzz_zip_members_removed_added(saved, scene, workdir, data):
-    raw, lay = saved
+def mutate_members(raw: bytes, data, extra: str) -> tuple[str, bytes]:
+    """(how, the zip with its members removed / added / duplicated / renamed / reordered);
+    ``extra``: a plausible name for an added member."""
     items = list(members(raw).items())
     how = data.draw(st.sampled_from(["remove", "add", "duplicate", "rename", "reorder"]))
     if how == "remove":
         del items[data.draw(st.integers(0, len(items) - 1))]
     elif how == "add":
-        name = data.draw(st.sampled_from(["extra.npy", "x.txt", "inner_xs2.npy", "meta"]))
+        name = data.draw(st.sampled_from(["extra.npy", "x.txt", extra, "meta"]))
         items.insert(data.draw(st.integers(0, len(items))), (name, npy(np.arange(3))))
     elif how == "duplicate":
         i = data.draw(st.integers(0, len(items) - 1))
@@ -457,7 +456,15 @@ def test_fuzz_zip_members_removed_added(saved, scene, workdir, data):
         items[i] = (items[i][0].removesuffix(".npy") + ".bin", items[i][1])
     else:
         items = data.draw(st.permutations(items))
-    got = outcome(rezip(items), workdir, scene)
+    return how, rezip(items)
+
+
+@HYP
+@given(data=st.data())
+def test_fuzz_zip_members_removed_added(saved, scene, workdir, data):
+    raw, lay = saved
+    how, mutated = mutate_members(raw, data, "inner_xs2.npy")
+    got = outcome(mutated, workdir, scene)
     if how == "reorder":  # the same content in another member order is the same file
         assert isinstance(got, Layer) and same_layer(got, lay)
     else:
