@@ -254,8 +254,25 @@ def apply_parameters(data: dict, params: dict[str, float]) -> dict:
 
 def scene_at(spec: SweepSpec, params: dict[str, float]) -> Scene:
     """The validated scene of a design point (raises ConfigError for invalid values)."""
-    data = apply_parameters(spec.scene_data(), params)
-    return scene_from_dict(data, source=spec.scene_source)
+    return point_scene(spec.scene_data(), params, spec.scene_source)
+
+
+def point_scene(scene_data: dict, params: dict[str, float], source: str) -> Scene:
+    """The validated scene of parsed scene TOML ``scene_data`` (not modified) with the
+    design point ``params`` applied: what a sweep computes a point on, and what the
+    viewer shows for a picked point of a store (raises ConfigError for invalid values)."""
+    data = {k: dict(v) if isinstance(v, dict) else v for k, v in scene_data.items()}
+    return scene_from_dict(apply_parameters(data, params), source=source)
+
+
+def store_scene(scene_text: str, params: dict[str, float], source: str) -> Scene:
+    """:func:`point_scene` of a scene file's text (a result store keeps the text its points
+    were computed on, whatever the file holds now)."""
+    try:
+        data = tomllib.loads(scene_text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"scene {source}: not valid TOML: {exc}") from exc
+    return point_scene(data, params, source)
 
 
 # ------------------------------------------------------------------------------ reading

@@ -51,3 +51,29 @@ def layer_colors(name: str) -> tuple[tuple[int, int, int], tuple[int, int, int]]
 
 def css(rgb) -> str:
     return "rgb({},{},{})".format(*rgb)
+
+
+#: viridis at 9 evenly spaced stops (no red: red means collision)
+VIRIDIS = (
+    (68, 1, 84), (71, 44, 122), (59, 81, 139), (44, 113, 142), (33, 144, 141),
+    (39, 173, 129), (92, 200, 99), (170, 220, 50), (253, 231, 37),
+)  # fmt: skip
+HEAT_ERROR = (150, 150, 150)  # a design point recorded with an error
+HEAT_BEYOND = (200, 225, 250)  # a distance beyond the placement checker's index margin
+HEAT_PICKED = (20, 20, 30)  # outline of the picked design point
+
+
+def colormap(t):
+    """(n,) values in [0, 1] -> (n, 3) uint8 RGB of :data:`VIRIDIS` (linear between stops)."""
+    import numpy as np
+
+    stops = np.asarray(VIRIDIS, dtype=np.float64)
+    x = np.clip(np.asarray(t, dtype=np.float64), 0.0, 1.0) * (len(stops) - 1)
+    i = np.minimum(x.astype(np.int64), len(stops) - 2)
+    f = (x - i)[..., None]
+    return np.rint(stops[i] * (1.0 - f) + stops[i + 1] * f).astype(np.uint8)
+
+
+def css_gradient() -> str:
+    """CSS linear-gradient of :data:`VIRIDIS` (the heat map legend's colour bar)."""
+    return "linear-gradient(to right, " + ", ".join(css(c) for c in VIRIDIS) + ")"
