@@ -61,6 +61,7 @@ VIRIDIS = (
 HEAT_ERROR = (150, 150, 150)  # a design point recorded with an error
 HEAT_BEYOND = (200, 225, 250)  # a distance beyond the placement checker's index margin
 HEAT_PICKED = (20, 20, 30)  # outline of the picked design point
+HEAT_BOARD = (225, 225, 230)  # the board under the heat map (takes the clicks)
 
 
 def colormap(t):

@@ -408,6 +408,24 @@ def layout(grid: HeatGrid, scene: Scene, design: str) -> Layout:
     return Layout(centres, (0.45 * side, 0.45 * side), False, (x0, y0, x0 + PANEL_SIZE, y1))
 
 
+def raster(lay: Layout, colors: np.ndarray, px_per_m: float = 400.0) -> np.ndarray:
+    """The heat map as an (h, w, 3) uint8 image of ``lay.box``: row 0 at y0 (viser draws
+    an image's row 0 at its local -y), column 0 at x0; cells in ``colors`` (m, 3), the
+    rest :data:`palette.HEAT_BOARD`. At least 4 pixels per cell, at most 2048 per side."""
+    x0, y0, x1, y1 = lay.box
+    hx, hy = lay.half
+    res = max(px_per_m, 4.0 / max(min(hx, hy), 1e-6))
+    res = min(res, 2048.0 / max(x1 - x0, y1 - y0))
+    w, h = max(int(round((x1 - x0) * res)), 1), max(int(round((y1 - y0) * res)), 1)
+    img = np.empty((h, w, 3), np.uint8)
+    img[:] = palette.HEAT_BOARD
+    for (cx, cy), c in zip(lay.centres, colors, strict=True):
+        c0, c1 = (int(round((v - x0) * res)) for v in (cx - hx, cx + hx))
+        r0, r1 = (int(round((v - y0) * res)) for v in (cy - hy, cy + hy))
+        img[max(r0, 0) : max(r1, r0 + 1), max(c0, 0) : max(c1, c0 + 1)] = c
+    return img
+
+
 # ------------------------------------------------------------------------------ the view
 
 
@@ -665,21 +683,16 @@ class SweepView:
         lay = layout(grid, self.view.scene, data.design)
         self.grid, self.layout_ = grid, lay
         z = self._z()
-        if len(grid.rows):
-            hx, hy = lay.half
-            verts = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]], np.float32)
-            faces = np.array([[0, 1, 2], [0, 2, 3]], np.uint32)
-            pos = np.column_stack([lay.centres, np.full(len(grid.rows), z)]).astype(np.float32)
-            wxyz = np.tile(np.array([1.0, 0, 0, 0], np.float32), (len(grid.rows), 1))
-            self.cells = sc.add_batched_meshes_simple(
-                "/sweep/cells", verts, faces, batched_wxyzs=wxyz, batched_positions=pos,
-                batched_colors=grid.colors, side="double", material="toon3",
-                cast_shadow=False, receive_shadow=False, lod="off",
-            )  # fmt: skip
-            self.cells.on_click(lambda e: self.pick_at(e.ray_origin, e.ray_direction))
-        elif self.cells is not None:
-            self.cells.remove()
-            self.cells = None
+        # the cells: one image (unlit: its colours are shown exactly, whatever the lights)
+        # on a plane over the map's box; a click on it is a pick
+        img = raster(lay, grid.colors)
+        x0, y0, x1, y1 = lay.box
+        self.cells = sc.add_image(
+            "/sweep/cells", img, render_width=x1 - x0, render_height=y1 - y0, format="png",
+            position=(0.5 * (x0 + x1), 0.5 * (y0 + y1), z), cast_shadow=False,
+            receive_shadow=False,
+        )  # fmt: skip
+        self.cells.on_click(lambda e: self.pick_at(e.ray_origin, e.ray_direction))
         self._labels(grid, lay, z)
         assert self.legend is not None and self.points is not None
         self.legend.content = grid.legend.html()
