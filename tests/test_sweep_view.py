@@ -262,3 +262,38 @@ def test_meta_without_scene_is_damaged(tmp_path):
     meta_path.write_text(json.dumps(meta))
     with pytest.raises(SweepViewError, match="scene_text"):
         load_sweep(tmp_path / "s")
+
+
+def view_args(store, **over):
+    import argparse
+
+    d = dict(sweep=str(store), scene=None, pose=None, host="127.0.0.1", port=0, layers=None,
+             once=True, range_check=True)  # fmt: skip
+    d.update(over)
+    return argparse.Namespace(**d)
+
+
+def test_view_sweep_once_prints_the_slice(tmp_path, capsys):
+    from viewer.app import run_from_args
+
+    write_placement_store(tmp_path / "s", error_at=4)
+    assert run_from_args(view_args(tmp_path / "s"), port=0) == 0
+    out = capsys.readouterr().out
+    assert "24 points, 1 with an error" in out
+    assert "placement.x_mm [mm] x placement.y_mm [mm]" in out
+    assert "slice: 12 points, placement.lambda_deg [°] = 100" in out
+    lo = fake_distance(-400, -300, 100)  # the slice's smallest and largest distances
+    hi = fake_distance(-100, -100, 100)
+    assert f"colour scale: {lo:g} … {hi:g} mm" in out
+
+
+def test_view_sweep_bad_input_is_a_config_error(tmp_path):
+    """SweepViewError is a ConfigError: the command line's exit code 2, before any start-up."""
+    from kinematics.params import ConfigError
+    from viewer.app import run_from_args
+
+    with pytest.raises(ConfigError, match="no sweep.json"):
+        run_from_args(view_args(tmp_path / "nothing"), port=0)
+    write_placement_store(tmp_path / "s")
+    with pytest.raises(ConfigError, match="give no scene file"):
+        run_from_args(view_args(tmp_path / "s", scene="x.toml"), port=0)

@@ -10,10 +10,9 @@ import time
 import numpy as np
 import pytest
 
+from tests.test_sweep_view import DIST, write_placement_store
 from viewer.cell_view import CellView
 from viewer.sweep_view import SweepView
-
-from tests.test_sweep_view import DIST, write_placement_store
 
 pytestmark = pytest.mark.browser
 

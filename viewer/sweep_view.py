@@ -802,3 +802,79 @@ def _same_geometry(a: Scene, b: Scene) -> bool:
         return all(bool(getattr(a, f) == getattr(b, f)) for f in GEOMETRY)
     except (ValueError, TypeError):  # array fields that do not compare: rebuild
         return False
+
+
+# ------------------------------------------------------------------------------ command line
+
+
+def add_sweep_argument(p) -> None:
+    """``view --sweep STORE`` (argparse parser ``p``)."""
+    p.add_argument(
+        "--sweep",
+        default=None,
+        metavar="STORE",
+        help="show a sweep's result store (multirobot sweep --out STORE) as a heat map; "
+        "the cell is the store's scene",
+    )
+
+
+def once_text(sv: SweepView) -> str:
+    """What ``view --sweep STORE --once`` prints: the store, the slice, the legend's range."""
+    d, g = sv.data, sv.grid
+    assert d is not None and g is not None
+    n_err = sum(e is not None for e in d.errors)
+    lines = [
+        f"sweep {d.name} ({d.path}): {d.n} points, {n_err} with an error; axes "
+        f"{_label(g.x_key)} x {_label(g.y_key)}, coloured by {_label(g.column)}",
+        f"slice: {len(g.rows)} points"
+        + "".join(f", {_label(k)} = {ANY if v is None else _fmt(v)}" for k, v in sv._fixed.items()),
+    ]
+    lg = g.legend
+    if lg.categories:
+        lines.append("colours: " + ", ".join(lab for lab, _ in lg.categories))
+    else:
+        lines.append(f"colour scale: {_fmt(lg.lo)} … {_fmt(lg.hi)} {lg.unit}".rstrip())
+    return "\n".join(lines)
+
+
+def run_from_args(args, port: int) -> int:
+    """``multirobot view --sweep STORE``: the store's scene with the heat map panel.
+
+    A store that cannot be shown raises :class:`SweepViewError` (exit code 2) before the
+    viewer starts."""
+    from sweep.spec import store_scene
+
+    from .cell_view import CellView
+
+    data = load_sweep(args.sweep)
+    if getattr(args, "scene", None):
+        raise SweepViewError(
+            f"--sweep {args.sweep}: the store holds the scene its points were computed on; "
+            f"give no scene file (got {args.scene})"
+        )
+    if getattr(args, "pose", None):
+        raise SweepViewError("--sweep: --pose is not used (pick a design point in the GUI)")
+    scene = store_scene(data.meta["scene_text"], {}, data.meta["scene_file"])
+    view = CellView(
+        scene,
+        host=args.host,
+        port=port,
+        layers_dir=args.layers,
+        background_layers=False,
+        range_check=getattr(args, "range_check", True),
+    )
+    serve = False
+    try:
+        sv = SweepView(view, data)
+        if args.once:
+            print(f"multirobot view: scene {scene.name}, {view.url}")  # noqa: T201
+            print(once_text(sv))  # noqa: T201
+        else:
+            print(f"multirobot view: open {view.url}  (Ctrl-C to stop)")  # noqa: T201
+            serve = True
+    finally:
+        if not serve:
+            view.close()
+    if serve:
+        view.serve()
+    return 0
