@@ -30,7 +30,7 @@ from typing import Any
 
 from .design import Point, design_points
 from .spec import SpecError, SweepSpec
-from .store import ResultStore
+from .store import ResultStore, StoreLock
 from .tasks import build_layers, layer_needs, load_layers_if_current, plan_points, run_batch
 
 log = logging.getLogger(__name__)
@@ -321,7 +321,23 @@ def run_sweep(
     on_rows: Callable[[Rows], None] | None = None,
     points_per_task: int | None = None,
 ) -> SweepResult:
-    """Compute the points of ``spec`` missing from the store at ``store_dir``."""
+    """Compute the points of ``spec`` missing from the store at ``store_dir`` (holding the
+    store's lock: a second run on it at the same time raises StoreError)."""
+    with StoreLock(store_dir):
+        return _run_sweep(spec, store_dir, ex, progress=progress, spec_text=spec_text,
+                          on_rows=on_rows, points_per_task=points_per_task)  # fmt: skip
+
+
+def _run_sweep(
+    spec: SweepSpec,
+    store_dir,
+    ex: Executor,
+    *,
+    progress: bool,
+    spec_text: str,
+    on_rows: Callable[[Rows], None] | None,
+    points_per_task: int | None,
+) -> SweepResult:
     t0 = time.perf_counter()
     store = ResultStore(store_dir, spec, spec_text=spec_text)
     points = design_points(spec)

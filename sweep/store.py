@@ -5,6 +5,11 @@ completed task, rows keyed by the point's parameter hash).
 Each part is written to a temporary name and renamed, so an interrupted run leaves only
 whole parts; a rerun reads the keys present and computes the other points (resumable).
 Parts carry the spec hash in their Parquet metadata; reading checks it.
+
+One run at a time: a run holds ``sweep.lock`` (created with ``O_CREAT | O_EXCL``, holding
+its pid and host) from before it reads the store to its end (:class:`StoreLock`). A second
+run on the same store is refused with a message naming the first; a lock left by a run
+that died (its pid gone on this host) is stale and taken over.
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import socket
 import time
 from pathlib import Path
 from typing import Any
@@ -31,6 +37,98 @@ _TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "bool": 
 
 class StoreError(SpecError):
     """The store belongs to another spec or program version, or is damaged."""
+
+
+LOCK_NAME = "sweep.lock"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    return True
+
+
+class StoreLock:
+    """``with StoreLock(store_dir):`` — this process is the only run on the store.
+
+    The lock file ``<store>/sweep.lock`` is created atomically (``O_CREAT | O_EXCL``) with
+    JSON ``{"pid", "host", "since_utc"}`` and removed on exit. If it exists, its run is
+    asked after: a pid that is gone on this host makes it stale (taken over, with a
+    warning); otherwise :class:`StoreError` names the other run (a lock from another host
+    cannot be checked: delete it by hand if no run is left)."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.file = self.path / LOCK_NAME
+        self._held = False
+
+    def __enter__(self) -> StoreLock:
+        self.path.mkdir(parents=True, exist_ok=True)
+        host = socket.gethostname()
+        me = {
+            "pid": os.getpid(),
+            "host": host,
+            "since_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        }
+        for _ in range(3):
+            try:
+                fd = os.open(self.file, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                self._check_other(host)
+                continue  # a stale lock was removed: try again
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                json.dump(me, f)
+            self._held = True
+            return self
+        raise StoreError(f"{self.path}: cannot take the lock {self.file} (it keeps reappearing)")
+
+    def _check_other(self, host: str) -> None:
+        """Raise StoreError if the lock's run may be alive; remove a stale lock."""
+        try:
+            text = self.file.read_text(encoding="utf-8")
+        except FileNotFoundError:  # released meanwhile
+            return
+        try:
+            other = json.loads(text)
+            pid = int(other["pid"])
+            other_host = str(other.get("host", ""))
+        except (ValueError, KeyError, TypeError):
+            other, pid, other_host = {}, -1, host  # unreadable: half written, or damaged
+            if time.time() - self.file.stat().st_mtime < 10.0:  # being written right now
+                raise StoreError(
+                    f"{self.path}: another `multirobot sweep` is starting on this store "
+                    f"(lock {self.file}); wait for it to finish"
+                ) from None
+        if other_host == host and pid > 0 and not _pid_alive(pid):
+            pass  # stale: its run is gone
+        elif other_host == host and pid < 0:
+            pass  # damaged and old: stale
+        else:
+            where = f"pid {pid}" + (f" on {other_host}" if other_host != host else "")
+            raise StoreError(
+                f"{self.path}: in use by another `multirobot sweep` ({where}, since "
+                f"{other.get('since_utc', '?')}); two runs on one store would compute the "
+                f"same points twice. Wait for it, use another --out, or delete {self.file} "
+                "if that run is gone"
+            )
+        try:  # remove it only if it is still the stale one we read
+            if self.file.read_text(encoding="utf-8") == text:
+                self.file.unlink()
+                log.warning("%s: removed the stale lock of pid %s (gone)", self.path, pid)
+        except FileNotFoundError:
+            pass
+
+    def __exit__(self, *exc) -> None:
+        if self._held:
+            self._held = False
+            try:
+                self.file.unlink()
+            except FileNotFoundError:  # pragma: no cover - removed by hand
+                pass
 
 
 def arrow_schema(spec: SweepSpec) -> pa.Schema:

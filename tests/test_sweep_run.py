@@ -339,3 +339,54 @@ def test_trajectory_outputs_follow_the_placement(tmp_path):
 
 def sp_dict(traj):
     return {"scene": SPEC["scene"], "parameters": {"placement.x_mm": {"values": [-100]}}}
+
+
+def test_a_second_run_on_a_store_in_use_is_refused(spec, tmp_path, capsys):
+    """Two runs on one store at once: the second (here the command line, while another
+    process holds the store) is refused with exit code 2 naming the first; nothing of the
+    store is touched, and once the first is done a run goes through."""
+    from sweep.store import LOCK_NAME, StoreLock
+    from viewer.cli import main
+
+    store = tmp_path / "s"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from sweep.store import StoreLock\n"
+         "with StoreLock(sys.argv[1]):\n    print('locked', flush=True); sys.stdin.read()",
+         str(store)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=ENV,
+    )  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        good = tmp_path / "good.toml"
+        good.write_text(_toml(SPEC))
+        assert main(["sweep", str(good), "--scheduler", "synchronous", "--out", str(store),
+                     "--quiet"]) == 2  # fmt: skip
+        err = capsys.readouterr().err
+        assert "in use by another `multirobot sweep`" in err and f"pid {holder.pid}" in err
+        assert not (store / "sweep.json").exists()  # refused before reading or writing it
+        with make_executor("synchronous") as ex, pytest.raises(StoreError, match="in use"):
+            run_sweep(spec, store, ex, progress=False)
+    finally:
+        holder.stdin.close()
+        holder.wait(30)
+    assert holder.returncode == 0 and not (store / LOCK_NAME).exists()  # released
+    with StoreLock(store), pytest.raises(StoreError, match=f"pid {os.getpid()}"):
+        with StoreLock(store):  # the same process twice: refused as well
+            pass
+
+
+def test_a_stale_lock_is_taken_over(spec, reference, tmp_path, caplog):
+    from sweep.store import LOCK_NAME
+
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait(30)  # its pid no longer runs
+    store = tmp_path / "s"
+    store.mkdir()
+    import socket
+
+    (store / LOCK_NAME).write_text(json.dumps({"pid": gone.pid, "host": socket.gethostname(),
+                                               "since_utc": "2026-01-01T00:00:00Z"}))  # fmt: skip
+    with make_executor("synchronous") as ex:
+        res = run_sweep(spec, store, ex, progress=False)
+    assert res.computed == 16 and rows(read_table(store)) == reference
+    assert "stale lock" in caplog.text and not (store / LOCK_NAME).exists()
