@@ -46,6 +46,14 @@ STEP = {"mm": 1.0, "deg": 0.5}
 SCENE_POSE = "(start pose)"
 CUSTOM = "(custom)"  # the dropdown's entry once the sliders leave every named pose
 SETTLE_S = 0.3  # [s] of quiet after browser input before sliders are re-sent to all
+#: viser 1.1 draws a slider's min / max labels (its default marks, kept inside the track's
+#: ends) at 0.6 rem in light grey (8.9 px, contrast 3.3:1 on white); this page-wide style
+#: makes them 0.7 rem dark grey (contrast > 7:1). Explicit ``marks`` would lose the inside
+#: alignment of the end labels, so the style is what changes.
+SLIDER_STYLE = (
+    "<style>.mantine-Slider-markLabel{font-size:0.7rem !important;"
+    "color:#3d4248 !important;white-space:nowrap}</style>"
+)
 
 
 def slider_label(field: str) -> str:
@@ -123,6 +131,7 @@ class CellGui:
         self.folders: dict[str, viser.GuiFolderHandle] = {}
         self._ranges = ranges = slider_ranges(view)
         names = [p.name for p in view.scene.poses]
+        self.style = gui.add_html(SLIDER_STYLE)  # outside the folders: always mounted
 
         self.folders["Poses"] = folder = gui.add_folder("Poses")
         with folder:
