@@ -75,6 +75,7 @@ FRAMES = ("world", "frame1", "serial")
 _FRAME_NODE = {"world": "", "frame1": "/frame1", "serial": "/serial_frame"}
 _LAYER_FRAME = {"frame0": "world", "frame1": "frame1", "serial": "serial"}  # layer -> FRAMES
 _N_LEGS = 3
+COLUMN_HALF_WIDTH = 1.5  # the arm's pedestal column: half width in link diameters
 #: camera presets: name -> direction from the cell's centre to the camera (frame 0)
 CAMERA_PRESETS = {
     "fit": (-0.75, -1.0, 0.55),
@@ -462,7 +463,7 @@ class CellView:
         top = -float(self.model.radii[N_LINKS - 1])
         bottom = self.floor_z - ss.base_height
         if bottom < top - 1e-3:
-            w = 1.5 * ss.link_diameter
+            w = COLUMN_HALF_WIDTH * ss.link_diameter
             self._add_part("column", meshes.box((-w, -w, bottom), (w, w, top)), "serial",
                            palette.COLUMN)  # fmt: skip
         # least-clearance marker: a unit cylinder along +z, posed and stretched (scale z)

@@ -31,6 +31,14 @@ MARKER = (30, 30, 40)  # the current placement
 COLORS = np.array([[214, 39, 40], [255, 191, 0], [44, 160, 44]], dtype=np.uint8)
 
 
+def marker_radius(scene) -> float:
+    """Radius [m] of the current-placement ring: 1.2 × the half diagonal of the arm's
+    square column, so that the ring shows around it seen from above."""
+    from .cell_view import COLUMN_HALF_WIDTH
+
+    return max(0.03, 1.2 * math.sqrt(2.0) * COLUMN_HALF_WIDTH * scene.serial.link_diameter)
+
+
 def default_map_path(view: CellView) -> Path:
     return view.out_dir / f"placement_map_{view.scene.name}.npz"
 
@@ -64,14 +72,18 @@ class PlacementMapView:
                 "<div style='font-size:0.8em'>"
                 + " &nbsp; ".join(f"{_swatch(COLORS[k])} {label}" for k, label in
                                   ((2, "safe"), (1, "collision possible"), (0, "intersect")))
-                + " &nbsp; ● current placement</div>",
+                + " &nbsp; ◯ current placement (ring)</div>",
                 visible=False,
             )  # fmt: skip
-        # the current placement (x_s, y_s) on the map: a dark disc, shown with the map
-        self.marker = view.server.scene.add_cylinder(
-            "/placement_map/current", radius=0.03, height=0.004, color=MARKER,
+        # the current placement (x_s, y_s) on the map: a dark ring of constant screen width
+        # around the arm's column (a disc would hide under the column, seen from above)
+        self.marker_radius = marker_radius(view.scene)
+        t = np.linspace(0.0, 2.0 * math.pi, 49)
+        ring = self.marker_radius * np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], -1)
+        self.marker = view.server.scene.add_line_segments(
+            "/placement_map/current", np.stack([ring[:-1], ring[1:]], 1).astype(np.float32),
+            MARKER, thickness=4.0, thickness_units="screen",
             position=(view.config.x_s, view.config.y_s, view.floor_z + 0.004), visible=False,
-            cast_shadow=False,
         )  # fmt: skip
         self.toggle.on_update(lambda _: self._select())
         self.compute.on_click(lambda _: self.compute_map(background=True))
