@@ -297,3 +297,69 @@ def test_view_sweep_bad_input_is_a_config_error(tmp_path):
     write_placement_store(tmp_path / "s")
     with pytest.raises(ConfigError, match="give no scene file"):
         run_from_args(view_args(tmp_path / "s", scene="x.toml"), port=0)
+
+
+def test_a_real_sweeps_store(tmp_path, view):
+    """A store written by ``run_sweep`` (serially): the heat map shows its values, and a
+    picked point's sliders are the point's placement."""
+    from sweep.run import make_executor, run_sweep
+
+    spec = spec_from_dict({
+        "scene": SCENE,
+        "parameters": {
+            "placement.x_mm": {"values": [-600, -300, 0]},
+            "placement.y_mm": {"values": [-300, 100]},
+            "placement.lambda_deg": {"values": [120]},
+        },
+        "outputs": {"placement": {"sets": {"current": ["current"]}}},
+    })  # fmt: skip
+    with make_executor("synchronous") as ex:
+        run_sweep(spec, tmp_path / "r", ex, progress=False)
+    table = read_table(tmp_path / "r").to_pylist()
+    sv = SweepView(view, tmp_path / "r")
+    g = sv.grid
+    assert (g.x_key, g.y_key, g.column) == ("placement.x_mm", "placement.y_mm", DIST)
+    assert len(g.rows) == len(table) == 6
+    for i, r in enumerate(g.rows):
+        want = table[r][DIST]
+        if want == math.inf:
+            assert tuple(g.colors[i]) == palette.HEAT_BEYOND
+        else:
+            assert g.value[i] == want
+    sv.set_column(VERDICT)
+    shown = [sv.data.columns[VERDICT][r] for r in sv.grid.rows]
+    assert shown == [table[r][VERDICT] for r in sv.grid.rows]
+    row = int(sv.grid.rows[-1])
+    assert sv.pick(row)
+    assert view.gui.sliders["x_s"].value == table[row]["placement.x_mm"]
+    assert view.gui.sliders["y_s"].value == table[row]["placement.y_mm"]
+
+
+def wait_for(cond, what: str, timeout: float = 20.0) -> None:
+    import time
+
+    end = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < end, f"timed out waiting for {what}"
+        time.sleep(0.02)
+
+
+def test_gui_dropdowns_drive_the_panel(tmp_path, view):
+    """The dropdowns' callbacks (as a browser fires them): pick a point, change an axis,
+    fix a parameter, colour by another output."""
+    write_placement_store(tmp_path / "s")
+    sv = SweepView(view, tmp_path / "s")
+    label = sv.points.options[3]
+    sv.points.value = label
+    row = int(sv.grid.rows[2])
+    wait_for(lambda: sv.picked == row, "the picked point")
+    wait_for(lambda: view.config.x_s == pytest.approx(sv.data.point(row)["placement.x_mm"] * MM),
+             "the sliders")  # fmt: skip
+    sv.y_axis.value = "placement.lambda_deg"
+    wait_for(lambda: sv.grid is not None and sv.grid.y_key == "placement.lambda_deg", "the axis")
+    assert set(sv.fixed) == {"placement.y_mm"}
+    sv.fixed["placement.y_mm"].value = "-100"
+    wait_for(lambda: set(sv.data.params[sv.grid.rows, 1]) == {-100.0}, "the fixed value")
+    sv.color_by.value = VERDICT
+    wait_for(lambda: sv.grid.column == VERDICT, "the column")
+    assert "safe" in sv.legend.content or "possible" in sv.legend.content
