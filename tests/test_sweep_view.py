@@ -363,3 +363,30 @@ def test_gui_dropdowns_drive_the_panel(tmp_path, view):
     sv.color_by.value = VERDICT
     wait_for(lambda: sv.grid.column == VERDICT, "the column")
     assert "safe" in sv.legend.content or "possible" in sv.legend.content
+
+
+def test_a_sampled_design_is_drawn_by_value(tmp_path, view):
+    """Random / Sobol designs: every point a square placed linearly by its values, the
+    other parameters at "(any)"; a click finds each point."""
+    spec = spec_from_dict({
+        "scene": SCENE, "design": {"kind": "random", "n": 9, "seed": 3},
+        "parameters": {"placement.x_mm": {"min": -500, "max": -100},
+                       "placement.lambda_deg": {"min": 90, "max": 180},
+                       "placement.y_mm": {"min": -300, "max": 0}},
+        "outputs": {"placement": {}},
+    })  # fmt: skip
+    rows = [{"key": p.key, "index": p.index, **p.params, "error": None,
+             DIST: p.params["placement.x_mm"]} for p in design_points(spec)]  # fmt: skip
+    ResultStore(tmp_path / "r", spec).write(rows)
+    sv = SweepView(view, tmp_path / "r")
+    sv.set_axes("placement.x_mm", "placement.lambda_deg")
+    assert sv._fixed == {"placement.y_mm": None} and len(sv.grid.rows) == 9
+    lay = sv.layout_
+    x0, y0, x1, y1 = lay.box
+    assert (lay.centres[:, 0] >= x0).all() and (lay.centres[:, 1] <= y1).all()
+    order = np.argsort(sv.grid.x)  # linear in the values: the x order is kept
+    assert (np.diff(lay.centres[order, 0]) >= 0).all()
+    for cx, cy in lay.centres:  # each point's centre is in a square (its own, or one over it)
+        hit = lay.cell_at((cx, cy))
+        assert hit is not None
+        assert (np.abs(lay.centres[hit] - (cx, cy)) <= np.array(lay.half) * 1.0001).all()

@@ -480,7 +480,7 @@ class SweepView:
             self.data, self.error, self.picked = data, "", None
             self._x, self._y = data.axes[0], data.axes[1]
             self._color = _default_column(data)
-            self._fixed = {k: float(data.values(k)[0]) for k in data.axes[2:]}
+            self._fixed = {k: _first_fixed(data, k) for k in data.axes[2:]}
             self._build_panel()
         return True
 
@@ -492,7 +492,7 @@ class SweepView:
             assert self.data is not None
             for k in self.data.axes:
                 if k not in (x_key, y_key) and k not in self._fixed:
-                    self._fixed[k] = float(self.data.values(k)[0])
+                    self._fixed[k] = _first_fixed(self.data, k)
             self._build_panel()
 
     def set_column(self, column: str) -> None:
@@ -779,6 +779,12 @@ def _value_of(data: SweepData | None, key: str, text: str) -> float:
         if _fmt(v) == text:
             return float(v)
     raise SweepViewError(f"{key}: no value {text!r} in the sweep")
+
+
+def _first_fixed(data: SweepData, key: str) -> float | None:
+    """A parameter's value when it leaves the axes: a grid's first value; in a sampled
+    design (random, Sobol) every point has its own values, so "(any)" (None)."""
+    return float(data.values(key)[0]) if data.design == "grid" else None
 
 
 def _default_column(data: SweepData) -> str:
