@@ -390,3 +390,23 @@ def test_a_sampled_design_is_drawn_by_value(tmp_path, view):
         hit = lay.cell_at((cx, cy))
         assert hit is not None
         assert (np.abs(lay.centres[hit] - (cx, cy)) <= np.array(lay.half) * 1.0001).all()
+
+
+def test_a_scene_that_cannot_be_drawn_leaves_the_previous_one(tmp_path, view, monkeypatch):
+    import viewer.cell_view as cv
+
+    write_design_store(tmp_path / "d")
+    sv = SweepView(view, tmp_path / "d")
+    real = cv.CellView.__init__
+
+    def failing(self, scene=None, **kw):
+        if scene is not None and abs(scene.tripod.base_radius - 0.3) < 1e-9:
+            raise RuntimeError("no mesh for this")
+        real(self, scene, **kw)
+
+    monkeypatch.setattr(cv.CellView, "__init__", failing)
+    row = next(i for i in range(sv.data.n) if sv.data.point(i)["tripod.base_radius_mm"] == 300)
+    assert not sv.pick(row)
+    assert "cannot be drawn: no mesh for this" in sv.status.content
+    assert sv.view.scene.tripod.base_radius == view.scene.tripod.base_radius  # the old scene
+    assert sv.cells is not None and len(sv.grid.rows) == 4  # and the heat map, redrawn

@@ -524,10 +524,14 @@ class SweepView:
             except ConfigError as exc:
                 self._say(f"Design point {row}: its scene is invalid: {exc}")
                 return False
-            if _same_geometry(scene, self.view.scene):
-                self.view.set_pose(scene.pose, range_check=False)
-            else:
-                self._rebuild(scene)
+            try:
+                if _same_geometry(scene, self.view.scene):
+                    self.view.set_pose(scene.pose, range_check=False)
+                else:
+                    self._rebuild(scene)
+            except ConfigError as exc:
+                self._say(f"Design point {row}: {exc}")
+                return False
             self._say(f"**Design point {row}** (shown):\n\n{data.describe(row)}")
             self._mark()
             return True
@@ -566,9 +570,22 @@ class SweepView:
             server.gui.reset()
         self.folder = self.cells = self.marker = None
         self.labels = []
-        self.view = CellView(scene, server=server, background_layers=False,
-                             out_dir=self._out_dir, layers_dir=self._layers_dir,
-                             range_check=self.view.range_check)  # fmt: skip
+        old = self.view
+
+        def build(sc: Scene) -> CellView:
+            return CellView(sc, server=server, background_layers=False, out_dir=self._out_dir,
+                            layers_dir=self._layers_dir, range_check=old.range_check)  # fmt: skip
+
+        try:
+            self.view = build(scene)
+        except Exception as exc:  # noqa: BLE001 - shown in the panel; the old scene is back
+            log.exception("building the scene of a design point failed")
+            with server.atomic():
+                server.scene.reset()
+                server.gui.reset()
+            self.view = build(old.scene)
+            self._build_panel()
+            raise SweepViewError(f"the scene of this point cannot be drawn: {exc}") from exc
         self.rebuilds += 1
         self._build_panel()
 
