@@ -72,6 +72,12 @@ def test_heat_map_is_drawn_in_the_colours_of_its_values(page, tmp_path):
         for i in range(len(g.rows)):
             r, c = pixel_of((*lay.centres[i], sv._z()), cam)
             assert img[r, c, :3].min() < 235, f"cell {i} not drawn: {img[r, c, :3]}"
+        # the legend in the panel: the column, its unit, the colour bar's ends
+        bar = page.locator("div[style*='linear-gradient']").first
+        bar.wait_for(state="visible", timeout=30_000)
+        legend = bar.locator("xpath=..").inner_text()
+        assert f"{DIST} [mm]" in legend
+        assert f"{g.legend.lo:g}" in legend and f"{g.legend.hi:g}" in legend
         # picking a point outlines its cell in dark
         sv.pick(int(g.rows[lo]))
         img2 = client.get_render(H, W, position=cam, wxyz=(0.0, 1.0, 0.0, 0.0), fov=FOV,
