@@ -38,7 +38,7 @@ def run_command(args: list[str], cache: str) -> tuple[float, int]:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "viewer.cli", *args],
+        [sys.executable, "-m", "commands.cli", *args],
         env=env,
         capture_output=True,
         text=True,

@@ -1,4 +1,4 @@
-"""The ``sweep`` and ``optimize placement`` subcommands (registered by viewer/cli.py)."""
+"""The ``sweep`` and ``optimize placement`` subcommands (registered by commands/cli.py)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import argparse
 import json
 import math
 
-from viewer.cli import integer, number  # the checked option types of every command
+from commands.cli import integer, number  # the checked option types of every command
 
 
 def _add_cluster_options(p: argparse.ArgumentParser) -> None:

@@ -1,4 +1,4 @@
-"""Tests of ``multirobot check`` (``viewer.cli``), in process via ``main([...])`` and as a
+"""Tests of ``multirobot check`` (``commands.cli``), in process via ``main([...])`` and as a
 subprocess: the paper's three Fig. 12 poses (exit codes 1 / 0 / 1), ``--json``,
 ``--all-pairs``, option overrides in mm / deg, and bad input (exit code 2)."""
 
@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from commands.cli import build_parser, check_bind, main
 from kinematics.config import load_scene
 from kinematics.interference import check_detail
 from kinematics.model import CellModel
 from kinematics.params import MM, ConfigError
-from viewer.cli import build_parser, check_bind, main
 
 POSE_A = "Fig. 12a: links intersect"
 POSE_B = "Fig. 12b: no intersection"
@@ -266,7 +266,7 @@ def test_check_bind():
 def _subprocess(*argv):
     env = {**os.environ, "PYTHONIOENCODING": "utf-8"}
     return subprocess.run(
-        [sys.executable, "-m", "viewer.cli", *argv],
+        [sys.executable, "-m", "commands.cli", *argv],
         capture_output=True, text=True, cwd=ROOT, env=env, timeout=120, check=False,
     )  # fmt: skip
 
@@ -297,7 +297,7 @@ def test_subprocess_errors_and_entry_point():
 def _multirobot(*argv, timeout=60):
     """The installed ``multirobot`` command (else the module), with a hang guard."""
     exe = shutil.which("multirobot", path=str(Path(sys.executable).parent))
-    cmd = [exe] if exe else [sys.executable, "-m", "viewer.cli"]
+    cmd = [exe] if exe else [sys.executable, "-m", "commands.cli"]
     env = {**os.environ, "PYTHONIOENCODING": "utf-8"}
     return subprocess.run([*cmd, *argv], capture_output=True, text=True, cwd=ROOT, env=env,
                           timeout=timeout, check=False)  # fmt: skip

@@ -44,7 +44,7 @@ def commands(tmp: Path) -> list[tuple[list[str], int]]:
 
 def _argv(args: list[str]) -> list[str]:
     script = Path(sys.executable).with_name("multirobot")
-    head = [str(script)] if script.exists() else [sys.executable, "-m", "viewer.cli"]
+    head = [str(script)] if script.exists() else [sys.executable, "-m", "commands.cli"]
     return head + args
 
 
@@ -88,8 +88,8 @@ def test_sequence_reverse_from_empty_cache(tmp_path):
 
 PRIME = """
 import importlib, pkgutil
-import kinematics, coverings, viewer
-for pkg in (kinematics, coverings, viewer):
+import kinematics, coverings, viewer, commands
+for pkg in (kinematics, coverings, viewer, commands):
     for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + "."):
         importlib.import_module(m.name)
 from coverings.interval import Interval

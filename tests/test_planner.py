@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from commands.cli import main
 from kinematics.config import load_scene
 from kinematics.interference import check_batch
 from kinematics.limits import tripod_limits
@@ -18,7 +19,6 @@ from kinematics.params import DEG, MM, ConfigError
 from kinematics.planner import EdgeChecker, Edges, path_length, plan
 from kinematics.trajectory import field_ranges, load_trajectory
 from kinematics.trajectory_check import check_trajectory
-from viewer.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "assets" / "trajectories"

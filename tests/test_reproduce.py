@@ -11,7 +11,7 @@ import struct
 import numpy as np
 import pytest
 
-from viewer.cli import main
+from commands.cli import main
 from viewer.reproduce import (
     DELTA_ROWS,
     FIGURES,

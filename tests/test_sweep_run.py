@@ -244,7 +244,7 @@ def test_sweep_on_a_scheduler_and_two_workers_started_as_processes(spec, referen
         cmd = [
             sys.executable,
             "-m",
-            "viewer.cli",
+            "commands.cli",
             "sweep",
             str(spec_file),
             "--out",
@@ -290,7 +290,7 @@ def _toml(d, prefix=""):
 
 
 def test_cli_bad_input_exit_code_2(tmp_path, capsys):
-    from viewer.cli import main
+    from commands.cli import main
 
     bad = tmp_path / "bad.toml"
     bad.write_text('[parameters."placement.x_mm"]\nmin = 5\nmax = 1\nsteps = 2\n'

@@ -16,6 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from commands.cli import main
 from kinematics.certificate import BOUNDARY, COLLIDING, NEAR, PROVEN, certify
 from kinematics.config import load_scene
 from kinematics.interference import check_batch, check_detail, link_segments
@@ -38,7 +39,6 @@ from kinematics.trajectory import (
 )
 from kinematics.trajectory_check import check_trajectory
 from kinematics.tripod import frame1_transform, tripod_points
-from viewer.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "assets" / "trajectories"

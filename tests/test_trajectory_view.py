@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from commands.cli import main
 from kinematics.config import load_scene
 from viewer import palette
 from viewer.cell_view import CellView
-from viewer.cli import main
 from viewer.trajectory_view import clearance_curve
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -541,7 +541,7 @@ def _env():
 def _multirobot() -> list[str]:
     """The installed ``multirobot`` script next to this interpreter, else the module."""
     exe = Path(sys.executable).with_name("multirobot")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "viewer.cli"]
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "commands.cli"]
 
 
 def test_view_once_subprocess(tmp_path):

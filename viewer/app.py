@@ -35,8 +35,8 @@ def once_summary(view: CellView, note: str = "") -> str:
 
 def run_from_args(args, port: int | None = None) -> int:
     """Entry point of ``multirobot view`` (args: scene, host, port, layers, pose, once,
-    range_check); ``port``: the one :func:`viewer.commands.server_port` checked."""
-    from .commands import moved_note
+    range_check); ``port``: the one :func:`commands.subcommands.server_port` checked."""
+    from .ports import moved_note
 
     pose = getattr(args, "pose", None)
     try:

@@ -1394,7 +1394,7 @@ def reproduce(scene: Scene, out: str | Path, *, quick: bool = False,
 
 
 def _reproduce(sub: argparse._SubParsersAction) -> None:
-    """Registrar of ``multirobot reproduce`` (see :data:`viewer.commands.REGISTRARS`)."""
+    """Registrar of ``multirobot reproduce`` (see :data:`commands.subcommands.REGISTRARS`)."""
     p = sub.add_parser(
         "reproduce",
         help="recompute the paper's Section 6-8 results and write REPORT.md with pictures",
@@ -1406,8 +1406,8 @@ def _reproduce(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     def run(args) -> int:
-        from .cli import _load
-        from .commands import TqdmProgress
+        from commands.cli import _load
+        from commands.subcommands import TqdmProgress
 
         scene = _load(args)
         bar = TqdmProgress("reproduce", disable=args.quiet)

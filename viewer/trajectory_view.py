@@ -26,7 +26,7 @@ from kinematics.params import MM, ConfigError
 from kinematics.trajectory import Trajectory, load_trajectory
 from kinematics.trajectory_check import TrajectoryReport, check_trajectory
 
-from .trajectory_cmd import report_lines
+from .trajectory_text import report_lines
 
 if TYPE_CHECKING:
     from .cell_view import CellView

@@ -5,16 +5,15 @@ from __future__ import annotations
 
 import argparse
 
-from .reproduce import _reproduce
-from .trajectory_cmd import register as _trajectory
+from viewer.ports import DEFAULT_PORT
+from viewer.reproduce import _reproduce
 
-#: port of ``view`` without --port; if it is busy the viewer takes the next free one
-DEFAULT_PORT = 8080
+from .trajectory import register as _trajectory
 
 
 def add_server_arguments(p: argparse.ArgumentParser) -> None:
     """--host and --port of a command that starts the viewer (checked by
-    :func:`viewer.cli.check_bind` before the heavy start-up)."""
+    :func:`commands.cli.check_bind` before the heavy start-up)."""
     from .cli import host_address, port_number
 
     p.add_argument("--host", default="127.0.0.1", type=host_address,
@@ -31,13 +30,6 @@ def server_port(args) -> int:
     from .cli import check_bind
 
     return check_bind(args.host, args.port, DEFAULT_PORT)
-
-
-def moved_note(args, url_port: int) -> str:
-    """'' or a note that the default port was busy and the server took another."""
-    if args.port is None and url_port != DEFAULT_PORT:
-        return f" (port {DEFAULT_PORT} is in use: serving on {url_port})"
-    return ""
 
 
 def _view(sub: argparse._SubParsersAction) -> None:
@@ -57,7 +49,7 @@ def _view(sub: argparse._SubParsersAction) -> None:
 
     def run(args):
         port = server_port(args)  # before importing viser and compiling anything
-        from .app import run_from_args
+        from viewer.app import run_from_args
 
         return run_from_args(args, port=port)
 

@@ -324,9 +324,9 @@ def _registrars():
     """Subcommands that live next to the code they drive (imported lazily when run)."""
     from sweep.cli import REGISTRARS as sweep_registrars
 
-    from . import commands
+    from . import subcommands
 
-    return commands.REGISTRARS + sweep_registrars
+    return subcommands.REGISTRARS + sweep_registrars
 
 
 def main(argv: Sequence[str] | None = None) -> int:
