@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import argparse
 
+from reproduce import _reproduce
 from viewer.ports import DEFAULT_PORT
-from viewer.reproduce import _reproduce
 
 from .trajectory import register as _trajectory
 

@@ -88,8 +88,8 @@ def test_sequence_reverse_from_empty_cache(tmp_path):
 
 PRIME = """
 import importlib, pkgutil
-import kinematics, coverings, viewer, commands
-for pkg in (kinematics, coverings, viewer, commands):
+import kinematics, coverings, viewer, commands, reproduce
+for pkg in (kinematics, coverings, viewer, commands, reproduce):
     for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + "."):
         importlib.import_module(m.name)
 from coverings.interval import Interval

@@ -1,4 +1,4 @@
-"""Tests of ``multirobot reproduce`` (``viewer.reproduce``): one ``--quick`` run into a tmp
+"""Tests of ``multirobot reproduce`` (``reproduce``): one ``--quick`` run into a tmp
 directory, then the report's table (rows, numbers, ratios, verdicts), its agreement with
 ``results.json``, and the pictures; plus the small helpers (paper names, ratio verdicts)."""
 
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from commands.cli import main
-from viewer.reproduce import (
+from reproduce import (
     DELTA_ROWS,
     FIGURES,
     PAPER,
