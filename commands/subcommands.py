@@ -7,6 +7,7 @@ import argparse
 
 from reproduce import _reproduce
 from viewer.ports import DEFAULT_PORT
+from viewer.sweep_view import add_sweep_argument
 
 from .trajectory import register as _trajectory
 
@@ -46,6 +47,7 @@ def _view(sub: argparse._SubParsersAction) -> None:
         help="build the scene, run one interference update, print a summary and exit",
     )
     add_range_check_argument(p)
+    add_sweep_argument(p)
 
     def run(args):
         port = server_port(args)  # before importing viser and compiling anything

@@ -345,8 +345,8 @@ def test_a_second_run_on_a_store_in_use_is_refused(spec, tmp_path, capsys):
     """Two runs on one store at once: the second (here the command line, while another
     process holds the store) is refused with exit code 2 naming the first; nothing of the
     store is touched, and once the first is done a run goes through."""
+    from commands.cli import main
     from sweep.store import LOCK_NAME, StoreLock
-    from viewer.cli import main
 
     store = tmp_path / "s"
     holder = subprocess.Popen(

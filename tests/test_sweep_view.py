@@ -410,3 +410,20 @@ def test_a_scene_that_cannot_be_drawn_leaves_the_previous_one(tmp_path, view, mo
     assert "cannot be drawn: no mesh for this" in sv.status.content
     assert sv.view.scene.tripod.base_radius == view.scene.tripod.base_radius  # the old scene
     assert sv.cells is not None and len(sv.grid.rows) == 4  # and the heat map, redrawn
+
+
+def test_command_line_view_sweep(tmp_path, capsys):
+    """``multirobot view --sweep STORE``: exit code 2 naming the store when it cannot be
+    shown; ``--once`` prints the slice and exits 0."""
+    from commands.cli import main
+
+    assert main(["view", "--sweep", str(tmp_path / "nothing"), "--once", "--port", "0"]) == 2
+    err = capsys.readouterr().err
+    assert f"--sweep: {tmp_path / 'nothing'}: not a sweep store (no sweep.json)" in err
+    write_placement_store(tmp_path / "s")
+    (tmp_path / "s" / "sweep.json").write_text("{ half")
+    assert main(["view", "--sweep", str(tmp_path / "s"), "--once", "--port", "0"]) == 2
+    assert "damaged" in capsys.readouterr().err
+    write_placement_store(tmp_path / "t")
+    assert main(["view", "--sweep", str(tmp_path / "t"), "--once", "--port", "0"]) == 0
+    assert "slice: 12 points" in capsys.readouterr().out

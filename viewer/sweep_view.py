@@ -149,8 +149,8 @@ def load_sweep(path: str | Path) -> SweepData:
     try:
         table = read_table(path)
         meta = _read_meta(path)
-    except StoreError as exc:
-        raise SweepViewError(f"--sweep {path}: {exc}") from None
+    except StoreError as exc:  # (its message names the store)
+        raise SweepViewError(f"--sweep: {exc}") from None
     except Exception as exc:  # noqa: BLE001 - a damaged Parquet part: any pyarrow error
         raise SweepViewError(
             f"--sweep {path}: damaged store ({type(exc).__name__}: {exc}); rerun the sweep "
