@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 
 from reproduce import _reproduce
+from sweep.view import add_sweep_argument
 from viewer.ports import DEFAULT_PORT
-from viewer.sweep_view import add_sweep_argument
 
 from .trajectory import register as _trajectory
 
@@ -51,6 +51,10 @@ def _view(sub: argparse._SubParsersAction) -> None:
 
     def run(args):
         port = server_port(args)  # before importing viser and compiling anything
+        if args.sweep:  # the heat map of a sweep's results
+            from sweep.view import run_from_args as run_sweep_view
+
+            return run_sweep_view(args, port)
         from viewer.app import run_from_args
 
         return run_from_args(args, port=port)

@@ -7,6 +7,7 @@
 * :mod:`sweep.run`: the Dask client (LocalCluster by default) and the run loop;
 * :mod:`sweep.store`: the results on disk (Parquet parts + the spec, resumable);
 * :mod:`sweep.optimize`: ``multirobot optimize placement`` (coarse sweep + local refinement).
+* :mod:`sweep.view`: ``multirobot view --sweep STORE``, a store as a heat map in the viewer.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The sweep heat map of the viewer (viewer.sweep_view), without a browser: the cells show
+"""The sweep heat map of the viewer (sweep.view), without a browser: the cells show
 the store's values, picking a point moves the sliders or rebuilds the scene, and a store
 that cannot be shown is an error message, never a crash."""
 
@@ -15,10 +15,10 @@ from kinematics.params import DEG, MM
 from sweep.design import design_points
 from sweep.spec import spec_from_dict
 from sweep.store import ResultStore, read_table
+from sweep.view import SweepView, SweepViewError, heat_grid, load_sweep
 from viewer import meshes, palette
 from viewer.cell_view import CellView
 from viewer.placement_view import COLORS
-from viewer.sweep_view import SweepView, SweepViewError, heat_grid, load_sweep
 
 SCENE = str(ASSETS / "scenes" / "paper.toml")
 DIST = "placement.current.distance_mm"
@@ -274,7 +274,7 @@ def view_args(store, **over):
 
 
 def test_view_sweep_once_prints_the_slice(tmp_path, capsys):
-    from viewer.app import run_from_args
+    from sweep.view import run_from_args
 
     write_placement_store(tmp_path / "s", error_at=4)
     assert run_from_args(view_args(tmp_path / "s"), port=0) == 0
@@ -290,7 +290,7 @@ def test_view_sweep_once_prints_the_slice(tmp_path, capsys):
 def test_view_sweep_bad_input_is_a_config_error(tmp_path):
     """SweepViewError is a ConfigError: the command line's exit code 2, before any start-up."""
     from kinematics.params import ConfigError
-    from viewer.app import run_from_args
+    from sweep.view import run_from_args
 
     with pytest.raises(ConfigError, match="no sweep.json"):
         run_from_args(view_args(tmp_path / "nothing"), port=0)

@@ -10,9 +10,9 @@ import time
 import numpy as np
 import pytest
 
+from sweep.view import SweepView
 from tests.test_sweep_view import DIST, write_placement_store
 from viewer.cell_view import CellView
-from viewer.sweep_view import SweepView
 
 pytestmark = pytest.mark.browser
 

@@ -38,10 +38,6 @@ def run_from_args(args, port: int | None = None) -> int:
     range_check); ``port``: the one :func:`commands.subcommands.server_port` checked."""
     from .ports import moved_note
 
-    if getattr(args, "sweep", None):  # view --sweep STORE: the heat map of a sweep
-        from .sweep_view import run_from_args as run_sweep_view
-
-        return run_sweep_view(args, args.port if port is None else port)
     pose = getattr(args, "pose", None)
     try:
         view = CellView(

@@ -16,6 +16,9 @@ placement sweep); when the robots' geometry differs (tripod R, leg range, joint 
 the scene is rebuilt for the point (viser's scene and GUI reset, a new
 :class:`~viewer.cell_view.CellView` on the same server) and the panel redrawn.
 
+This module lives in ``sweep/`` (it reads stores and applies design points) and uses the
+viewer below it; ``viewer/`` imports nothing of ``sweep/``.
+
 A missing or damaged store, a sweep with fewer than two varied parameters or without
 results raises :class:`SweepViewError` (a ConfigError: exit code 2 on the command line); in
 the GUI (:meth:`SweepView.load`) the panel shows it. A point recorded with an error is a grey
@@ -34,11 +37,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from kinematics.params import ConfigError, Scene
-
-from . import palette
+from viewer import palette
 
 if TYPE_CHECKING:
-    from .cell_view import CellView
+    from viewer.cell_view import CellView
 
 log = logging.getLogger(__name__)
 
@@ -123,7 +125,7 @@ class SweepData:
 
     def scene(self, row: int) -> Scene:
         """The validated scene of row ``row`` (ConfigError when its parameters are invalid)."""
-        from sweep.spec import store_scene
+        from .spec import store_scene
 
         return store_scene(self.meta["scene_text"], self.point(row), self.meta["scene_file"])
 
@@ -143,7 +145,7 @@ def load_sweep(path: str | Path) -> SweepData:
     """Read a result store for the heat map; raises :class:`SweepViewError` when it is
     missing or damaged, when fewer than two parameters take more than one value, or when
     it holds no results yet."""
-    from sweep.store import StoreError, read_table
+    from .store import StoreError, read_table
 
     path = Path(path)
     try:
@@ -203,7 +205,7 @@ def load_sweep(path: str | Path) -> SweepData:
 
 
 def _read_meta(path: Path) -> dict:
-    from sweep.store import StoreError, read_meta
+    from .store import StoreError, read_meta
 
     meta = read_meta(path)
     for k in ("spec", "columns", "scene_text", "scene_file"):
@@ -310,7 +312,7 @@ def heat_grid(
     colors = np.empty((len(rows), 3), np.uint8)
     title = column
     if kind in ("str", "bool"):
-        from .placement_view import COLORS
+        from viewer.placement_view import COLORS
 
         if kind == "bool":
             cats = [(lab, c) for lab, c in zip(BOOLS, ((120, 120, 200), (255, 191, 0)),
@@ -562,7 +564,7 @@ class SweepView:
 
     def _rebuild(self, scene: Scene) -> None:
         """A new CellView for ``scene`` on the same server (scene graph and GUI reset)."""
-        from .cell_view import CellView
+        from viewer.cell_view import CellView
 
         server = self.view.server
         with server.atomic():
@@ -865,9 +867,9 @@ def run_from_args(args, port: int) -> int:
 
     A store that cannot be shown raises :class:`SweepViewError` (exit code 2) before the
     viewer starts."""
-    from sweep.spec import store_scene
+    from viewer.cell_view import CellView
 
-    from .cell_view import CellView
+    from .spec import store_scene
 
     data = load_sweep(args.sweep)
     if getattr(args, "scene", None):
