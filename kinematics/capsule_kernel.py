@@ -263,7 +263,7 @@ def paper_cell_inputs(model, q):
     Also returns the model pair index of every pair of the list, (P + Q,)."""
     from . import model as M
     from .interference import link_segments, validate_configurations
-    from .tripod import to_frame0
+    from .robots.tripod import frame1_poses
 
     q = validate_configurations(q)
     segs = link_segments(model, q)
@@ -279,13 +279,6 @@ def paper_cell_inputs(model, q):
     n = q.shape[0]
     poses = np.zeros((n, boxes.shape[0], 3, 4))
     poses[:, 1:, :, :3] = np.eye(3)
-    c, s = np.cos(q[:, 3]), np.sin(q[:, 3])
-    zero = np.zeros(n)
-    t = np.stack(to_frame0((zero, zero, zero), c, s, g[M.G_X0], g[M.G_Y0]), axis=1)
-    poses[:, 0, :, 3] = t
-    for k, e in enumerate(np.eye(3)):
-        col = np.stack(to_frame0((zero + e[0], zero + e[1], zero + e[2]), c, s, g[M.G_X0],
-                                 g[M.G_Y0]), axis=1)  # fmt: skip
-        poses[:, 0, :, k] = col - t
+    poses[:, 0] = frame1_poses(q[:, 3], g[M.G_X0], g[M.G_Y0])
     order = np.concatenate([caps, boxes_idx])
     return segs, radii, cap_pairs, box_pairs, boxes, poses, order

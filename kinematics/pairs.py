@@ -9,10 +9,16 @@ box (named by the obstacle) — is paired with every other one, except (first re
    path is the other's plus that joint): they touch at the joint by construction;
 3. ``fixed`` — two bodies both fixed in the cell (obstacles, links rigid with a robot's
    base): their distance never changes;
-4. ``allowed`` — pairs the scene allows (``allowed_pairs``, like MoveIt's ACM / the SRDF's
+4. ``boxes`` — two boxes (a robot's moving box, e.g. the tripod's turntable, and an obstacle):
+   the kernel checks links against boxes only;
+5. ``allowed`` — pairs the scene allows (``allowed_pairs``, like MoveIt's ACM / the SRDF's
    ``<disable_collisions link1 link2 reason="..."/>``), with the scene's reason.
 
-Each excluded pair keeps its reason (:class:`ExcludedPair`), so the table can be printed.
+A robot kind whose links' joint paths do not say which links share a joint (the tripod, a
+closed chain) provides ``pair_exclusion(link_a, link_b) -> (reason, detail) | None``, used
+instead of rules 1-2 for pairs inside it. Robots may carry moving boxes (``box_names``,
+``box_joint_paths``: bodies after all links). Each excluded pair keeps its reason
+(:class:`ExcludedPair`), so the table can be printed.
 Robot kinds provide the links' joint paths (:attr:`kinematics.robots.RobotKind.link_joint_paths`).
 """
 
@@ -25,7 +31,7 @@ from dataclasses import dataclass
 from .params import Box, ConfigError
 from .robots import RobotKind
 
-REASONS = ("rigid", "adjacent", "fixed", "allowed")
+REASONS = ("rigid", "adjacent", "fixed", "boxes", "allowed")
 
 
 @dataclass(frozen=True)
@@ -126,6 +132,9 @@ def cell_bodies(robots: Sequence[RobotKind], boxes: Sequence[Box] = ()) -> tuple
             gap = math.nan if gaps is None else float(gaps[k])
             out.append(Body(f"{r.name}/{link}", "capsule", r.name,
                             tuple(f"{r.name}/{j}" for j in path), gap))  # fmt: skip
+    for r in robots:  # moving boxes of robots, after every link
+        for box, path in zip(getattr(r, "box_names", ()), getattr(r, "box_joint_paths", ())):
+            out.append(Body(f"{r.name}/{box}", "box", r.name, tuple(f"{r.name}/{j}" for j in path)))
     for b in boxes:
         if b.name in seen or any(x.name == b.name for x in out):
             raise ConfigError(f"obstacles: the name {b.name!r} is used twice")
@@ -134,8 +143,14 @@ def cell_bodies(robots: Sequence[RobotKind], boxes: Sequence[Box] = ()) -> tuple
     return tuple(out)
 
 
-def _structural_reason(a: Body, b: Body) -> tuple[str, str] | None:
-    if a.robot is not None and a.robot == b.robot:
+def _structural_reason(a: Body, b: Body, robots: dict) -> tuple[str, str] | None:
+    own = robots.get(a.robot) if a.robot is not None and a.robot == b.robot else None
+    if own is not None and hasattr(own, "pair_exclusion"):
+        prefix = len(own.name) + 1
+        why = own.pair_exclusion(a.name[prefix:], b.name[prefix:])
+        if why is not None:
+            return why
+    elif a.robot is not None and a.robot == b.robot:
         if a.joint_path == b.joint_path:
             return "rigid", "same rigid body or fixed joints between them"
         short, long_ = sorted((a.joint_path, b.joint_path), key=len)
@@ -143,6 +158,8 @@ def _structural_reason(a: Body, b: Body) -> tuple[str, str] | None:
             return "adjacent", f"joint {long_[-1]}"
     if a.fixed and b.fixed:
         return "fixed", "both fixed in the cell"
+    if a.kind == b.kind == "box":
+        return "boxes", "two boxes: links are checked against boxes"
     return None
 
 
@@ -157,6 +174,7 @@ def derive_pairs(
         ConfigError: an ``allowed_pairs`` entry names an unknown body or a body twice.
     """
     bodies = cell_bodies(robots, boxes)
+    by_name = {r.name: r for r in robots}
     index = {b.name: i for i, b in enumerate(bodies)}
     allowed: dict[tuple[int, int], str] = {}
     for k, ap in enumerate(allowed_pairs):
@@ -175,13 +193,13 @@ def derive_pairs(
     for i in range(len(bodies)):
         for j in range(i + 1, len(bodies)):
             a, b = bodies[i], bodies[j]
-            why = _structural_reason(a, b)
+            why = _structural_reason(a, b, by_name)
             if why is None and (i, j) in allowed:
                 why = ("allowed", allowed[(i, j)])
             if why is not None:
                 excluded.append(ExcludedPair(i, j, *why))
             elif a.kind == b.kind == "capsule":
                 checked.append(Pair(i, j, "capsule-capsule"))
-            else:  # two boxes are both fixed: excluded above
+            else:  # two boxes are excluded above
                 checked.append(Pair(i, j, "capsule-box"))
     return PairTable(bodies, tuple(checked), tuple(excluded))
