@@ -137,8 +137,10 @@ class Cell:
     @property
     def box_extents(self) -> np.ndarray:
         """(K, 6) lo, hi of every box in its own frame [m]: robots' moving boxes, obstacles."""
-        rows = [np.asarray(getattr(r, "box_extents")).reshape(-1, 6) for r in self.robots
-                if getattr(r, "box_names", ())]  # fmt: skip
+        rows = []
+        for r in self.robots:
+            if getattr(r, "box_names", ()):
+                rows.append(np.asarray(r.box_extents).reshape(-1, 6))  # type: ignore[attr-defined]
         rows += [np.array([[*b.lo, *b.hi]]) for b in self.obstacles]
         return np.concatenate(rows).reshape(-1, 6) if rows else np.zeros((0, 6))
 
@@ -149,7 +151,7 @@ class Cell:
         parts = []
         for r, m, qr in zip(self.robots, self.mounts, qs):
             if getattr(r, "box_names", ()):
-                parts.append(_compose(m, getattr(r, "box_poses")(qr)))
+                parts.append(_compose(m, r.box_poses(qr)))  # type: ignore[attr-defined]
         fixed = np.broadcast_to(IDENTITY, (n, len(self.obstacles), 3, 4))
         return np.ascontiguousarray(np.concatenate([*parts, fixed], axis=1))
 
