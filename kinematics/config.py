@@ -163,6 +163,8 @@ def _subtable(top: _Table, key: str) -> _Table:
     return _Table(key, top.data.pop(key, {}), top.defaults)
 
 
+#: sources whose schema-1 format was logged
+_LOGGED_SCHEMA1: set[str] = set()
 #: (source, defaults) pairs already logged in this process: each is said once.
 _LOGGED_DEFAULTS: set[tuple[str, tuple[str, ...]]] = set()
 
@@ -184,28 +186,8 @@ def _log_defaults(source: str, defaults: list[str], wanted: bool) -> None:
     )
 
 
-def scene_from_dict(data: dict, *, source: str = "<dict>", range_check: bool = True) -> Scene:
-    """Build a validated Scene from parsed TOML data (units at the edge, SI out).
-
-    Missing keys: half a range (``x_min_mm`` without ``x_max_mm``), a ``[[poses]]`` or
-    ``[[obstacles]]`` entry without ``name``, an obstacle without ``min_mm`` / ``max_mm``
-    are errors; every other missing key or table takes its built-in value (the paper's
-    cell) and is logged once — a warning, or info if the file says
-    ``defaults = "built-in"``. ``range_check``: the ``[pose]`` and every ``[[poses]]``
-    entry must lie in the scene's ranges (:meth:`Scene.pose_ranges`), else ConfigError.
-    """
-    top = _Table(source, data)
-    wanted = top.text("defaults", "", log_default=False)
-    if wanted not in ("", "built-in"):
-        raise ConfigError(f'{source}: defaults = {wanted!r}: the only value is "built-in"')
-    version = top.num("schema_version", SCHEMA_VERSION)
-    if version != SCHEMA_VERSION:
-        raise ConfigError(
-            f"{source}: schema_version = {version:g}, this program reads {SCHEMA_VERSION}"
-        )
-    name = top.text("name", Path(source).stem)
-
-    t = _subtable(top, "tripod")
+def read_tripod(t: _Table) -> TripodParams:
+    """The [tripod] keys of a table (schema 1; schema 2 robots of kind "tripod")."""
     d = TripodParams()
     kw: dict[str, Any] = dict(
         base_radius=t.num("base_radius_mm", d.base_radius / MM) * MM,
@@ -239,13 +221,16 @@ def scene_from_dict(data: dict, *, source: str = "<dict>", range_check: bool = T
     t.pairs(("leg_min_mm", "leg_max_mm"), ("joint_angle_min_deg", "joint_angle_max_deg"),
             *((f"{a}_min_{u}", f"{a}_max_{u}") for a, u in
               (("z", "mm"), ("psi", "deg"), ("theta", "deg"), ("phi", "deg"))))  # fmt: skip
-    tripod = _wrap("tripod", TripodParams, **kw)
+    out = _wrap(t.name, TripodParams, **kw)
     t.done()
+    return out
 
-    tt = _subtable(top, "turntable")
+
+def read_turntable(tt: _Table) -> TurntableParams:
+    """The [turntable] keys of a table."""
     dt = TurntableParams()
-    turntable = _wrap(
-        "turntable",
+    out = _wrap(
+        tt.name,
         TurntableParams,
         size_x=tt.num("size_x_mm", dt.size_x / MM) * MM,
         size_y=tt.num("size_y_mm", dt.size_y / MM) * MM,
@@ -254,10 +239,13 @@ def scene_from_dict(data: dict, *, source: str = "<dict>", range_check: bool = T
         centre_y=tt.num("centre_y_mm", dt.centre_y / MM) * MM,
     )
     tt.done()
+    return out
 
-    s = _subtable(top, "serial")
+
+def read_serial(s: _Table) -> SerialParams:
+    """The [serial] keys of a table (schema 2: robots of kind "planar_arm")."""
     ds = SerialParams()
-    kw = dict(
+    kw: dict[str, Any] = dict(
         link_lengths=tuple(
             v * MM for v in s.nums("link_lengths_mm", 3, tuple(x / MM for x in ds.link_lengths))
         ),
@@ -273,10 +261,13 @@ def scene_from_dict(data: dict, *, source: str = "<dict>", range_check: bool = T
         lambda_sign=_integral("serial.lambda_sign", s.num("lambda_sign", ds.lambda_sign)),
     )
     s.pairs(("joint_min_deg", "joint_max_deg"))
-    serial = _wrap("serial", SerialParams, **kw)
+    out = _wrap(s.name, SerialParams, **kw)
     s.done()
+    return out
 
-    pl = _subtable(top, "placement")
+
+def read_placement(pl: _Table) -> PlacementRanges:
+    """The range keys of [placement] (x, y, λ); the table's other keys are left in it."""
     dr = PlacementRanges()
     kw = dict(
         x_range=(
@@ -294,7 +285,39 @@ def scene_from_dict(data: dict, *, source: str = "<dict>", range_check: bool = T
     )  # fmt: skip
     pl.pairs(("x_min_mm", "x_max_mm"), ("y_min_mm", "y_max_mm"),
              ("lambda_min_deg", "lambda_max_deg"))  # fmt: skip
-    ranges = _wrap("placement", PlacementRanges, **kw)
+    return _wrap(pl.name, PlacementRanges, **kw)
+
+
+def scene_from_dict(data: dict, *, source: str = "<dict>", range_check: bool = True) -> Scene:
+    """Build a validated Scene from parsed TOML data (units at the edge, SI out).
+
+    Missing keys: half a range (``x_min_mm`` without ``x_max_mm``), a ``[[poses]]`` or
+    ``[[obstacles]]`` entry without ``name``, an obstacle without ``min_mm`` / ``max_mm``
+    are errors; every other missing key or table takes its built-in value (the paper's
+    cell) and is logged once — a warning, or info if the file says
+    ``defaults = "built-in"``. ``range_check``: the ``[pose]`` and every ``[[poses]]``
+    entry must lie in the scene's ranges (:meth:`Scene.pose_ranges`), else ConfigError.
+    Schema 2 (``schema_version = 2``, :mod:`kinematics.scene_file`) gives the Scene of the
+    paper's cell and a ConfigError for other cells.
+    """
+    top = _Table(source, data)
+    wanted = top.text("defaults", "", log_default=False)
+    if wanted not in ("", "built-in"):
+        raise ConfigError(f'{source}: defaults = {wanted!r}: the only value is "built-in"')
+    version = top.num("schema_version", SCHEMA_VERSION)
+    if version == 2:
+        from .scene_file import paper_scene_from_dict
+
+        return paper_scene_from_dict(data, source=source, range_check=range_check)
+    if version != SCHEMA_VERSION:
+        raise ConfigError(f"{source}: schema_version = {version:g}, this program reads 1 and 2")
+    name = top.text("name", Path(source).stem)
+
+    tripod = read_tripod(_subtable(top, "tripod"))
+    turntable = read_turntable(_subtable(top, "turntable"))
+    serial = read_serial(_subtable(top, "serial"))
+    pl = _subtable(top, "placement")
+    ranges = read_placement(pl)
     # the current placement lives in [placement] too (x_mm, y_mm, lambda_deg), checked here
     # so that an error names placement.<key>
     place_keys = {k: pl.num(k) for k in ("x_mm", "y_mm", "lambda_deg") if k in pl.data}
@@ -385,6 +408,9 @@ def load_scene(path: str | Path | None = None, *, range_check: bool = True) -> S
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    if data.get("schema_version", SCHEMA_VERSION) == 1 and str(path) not in _LOGGED_SCHEMA1:
+        _LOGGED_SCHEMA1.add(str(path))
+        log.info("%s: schema 1 (the paper's tripod + planar arm); schema 2 lists [[robots]]", path)
     return scene_from_dict(data, source=str(path), range_check=range_check)
 
 

@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from .design import Point, point_key
 from .run import Executor, RunStats, evaluate_points
@@ -342,7 +343,13 @@ def write_best_scene(problem: Problem, row: dict, path: str | Path) -> Path:
 
     src = Path(problem.scene) if problem.scene else DEFAULT_SCENE
     values = {k: row[k] for k in KEYS}
-    text = set_scene_keys(src.read_text(encoding="utf-8"), values)
+    text = src.read_text(encoding="utf-8")
+    data = tomllib.loads(text)
+    if data.get("schema_version") == 2:  # [pose] <arm>.x_mm etc. (kinematics.scene_file)
+        arm = data["robots"][1]["name"]
+        text = set_scene_keys(text, {f"pose.{arm}.{k.split('.')[1]}": v for k, v in values.items()})
+    else:
+        text = set_scene_keys(text, values)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding="utf-8")

@@ -29,6 +29,7 @@ import numpy as np
 
 from kinematics.config import DEFAULT_SCENE, scene_from_dict
 from kinematics.params import ConfigError, Scene
+from kinematics.scene_file import to_schema1
 
 from . import SCHEMA_VERSION
 
@@ -387,6 +388,10 @@ def spec_from_dict(
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"scene: {scene_path} is not valid TOML: {exc}") from exc
     try:
+        scene_data = copy.deepcopy(scene_data)
+        if scene_data.get("schema_version") == 2:  # sweeps vary the schema-1 keys
+            scene_from_dict(scene_data, source=str(scene_path))  # the paper's cell, else exit 2
+            scene_data = to_schema1(scene_data, str(scene_path))
         base = scene_from_dict(copy.deepcopy(scene_data), source=str(scene_path))
     except ConfigError as exc:
         raise SpecError(f"scene {scene_path}: {exc}") from exc

@@ -15,6 +15,7 @@ import logging
 import math
 import re
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -39,6 +40,8 @@ from kinematics.params import (
     to_edge_units,
 )
 
+PAPER_SCHEMA1 = Path(__file__).parent / "data" / "paper_schema1.toml"
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -47,7 +50,8 @@ else:  # pragma: no cover
 
 @pytest.fixture
 def paper_dict():
-    return tomllib.loads(DEFAULT_SCENE.read_text(encoding="utf-8"))
+    # the schema-1 layout (assets/scenes/paper.toml is schema 2, tests/test_scene_file.py)
+    return tomllib.loads(PAPER_SCHEMA1.read_text(encoding="utf-8"))
 
 
 # ----------------------------------------------------------------------------------------
@@ -319,9 +323,9 @@ INVALID = [
     ("covering", "delta_mm", 500, "covering.delta_mm = 500 mm: must be <= 200 mm"),
     ("covering", "angle_scale_mm_per_rad", -1, "covering.angle_scale_mm_per_rad = -1 mm"),
     ("covering", "phi_step_deg", 0, "covering.phi_step_deg = 0 deg"),
-    (None, "schema_version", 2, "schema_version = 2, this program reads 1"),
-    (None, "schema_version", 0, "schema_version = 0, this program reads 1"),
-    (None, "schema_version", 1.5, "schema_version = 1.5, this program reads 1"),
+    (None, "schema_version", 3, "schema_version = 3, this program reads 1 and 2"),
+    (None, "schema_version", 0, "schema_version = 0, this program reads 1 and 2"),
+    (None, "schema_version", 1.5, "schema_version = 1.5, this program reads 1 and 2"),
     (None, "schema_version", "1", "schema_version: expected a number"),
     (None, "name", 3, "name: expected a string"),
     (None, "foo", 1, "unknown key(s) ['foo']"),

@@ -20,6 +20,7 @@ from kinematics.config import DEFAULT_SCENE, load_scene, scene_from_dict
 from kinematics.interference import check_batch, check_detail, link_segments
 from kinematics.model import KIND_CAPSULE, LINK_NAMES, SERIAL_LINKS, TRIPOD_LINKS, CellModel
 from kinematics.params import DEG, MM, Q_FIELDS, Box
+from kinematics.scene_file import to_schema1
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -165,7 +166,7 @@ def test_different_radii(scene):
 
 
 def _scene_with_obstacles_from_dict():
-    data = tomllib.loads(DEFAULT_SCENE.read_text(encoding="utf-8"))
+    data = to_schema1(tomllib.loads(DEFAULT_SCENE.read_text(encoding="utf-8")))
     data["obstacles"] = [
         {"name": "pillar", "min_mm": [-300, -300, -100], "max_mm": [0, 300, 200]},
         {"name": "shelf", "min_mm": [300, 200, 300], "max_mm": [800, 900, 320]},
