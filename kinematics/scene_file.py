@@ -352,7 +352,7 @@ def cell_from_dict(
     if not isinstance(raw_obst, list):
         raise ConfigError(f"{source}: [[obstacles]]: expected an array of tables")
     for i, raw in enumerate(raw_obst):
-        ot = _Table(f"obstacles[{i}]", raw)
+        ot = _Table(f"{source}: obstacles[{i}]", raw)
         oname = ot.text("name", None)
         lo = tuple(v * MM for v in ot.nums("min_mm", 3, None))
         hi = tuple(v * MM for v in ot.nums("max_mm", 3, None))

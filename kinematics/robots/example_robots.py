@@ -15,7 +15,7 @@ from typing import Any
 from ..params import ConfigError
 
 DISTRIBUTION = "example-robot-data"
-INSTALL_HINT = 'pip install -e ".[robots]"'
+INSTALL_HINT = 'pip install "multirobot[robots]" (in a clone: pip install -e ".[robots]")'
 #: URDF of each shipped robot, relative to the package's share folder.
 ROBOT_URDFS = {
     "ur5": "robots/ur_description/urdf/ur5_robot.urdf",
