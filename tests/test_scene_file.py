@@ -4,11 +4,11 @@ to a Cell, shipped URDF scenes' named poses give their expected outcome."""
 from __future__ import annotations
 
 import logging
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 from kinematics.cell import Cell
 from kinematics.config import ASSETS, DEFAULT_SCENE, load_scene
