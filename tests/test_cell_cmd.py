@@ -50,8 +50,10 @@ max_mm = [2100, 100, 1000]
 """
 
 
-def _scene(tmp_path: Path, *, urdf: str = _TREE, kind='"urdf"',
-           mount="{ position_mm = [0, 0, 100], rpy_deg = [0, 0, 90] }", allowed="[]") -> Path:  # fmt: skip
+_MOUNT = "{ position_mm = [0, 0, 100], rpy_deg = [0, 0, 90] }"
+
+
+def _scene(tmp_path: Path, *, urdf=_TREE, kind='"urdf"', mount=_MOUNT, allowed="[]") -> Path:
     _write_tree(tmp_path, urdf)
     text = _CELL.replace("KIND", kind).replace("MOUNT", mount).replace("ALLOWED", allowed)
     text = text.replace('defaults = "built-in"\n', "")
