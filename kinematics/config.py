@@ -5,7 +5,8 @@ nowhere else. Unknown keys, wrong types, NaN and out-of-range values raise
 :class:`~kinematics.params.ConfigError` naming the key (with its table), its unit and the
 allowed range; so do poses outside the scene's own ranges (unless ``range_check=False``).
 Missing keys are an error or a default logged once (:func:`scene_from_dict`). See
-``assets/scenes/paper.toml`` for a complete, commented example.
+``tests/data/paper_schema1.toml`` for a complete, commented schema-1 file; schema 2
+(``schema_version = 2``, any robots) is :mod:`kinematics.scene_file`.
 """
 
 from __future__ import annotations
