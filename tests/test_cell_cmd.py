@@ -1,5 +1,5 @@
-"""``multirobot pairs`` / ``check`` on any cell and bad scene input (exit 2, message naming
-file, element and reason), through the command line of viewer.cell_cmd."""
+"""``multirobot pairs`` / ``check`` on any cell (commands.cell) and bad scene input (exit 2,
+message naming file, element and reason), through the command line."""
 
 from __future__ import annotations
 
@@ -8,11 +8,10 @@ from pathlib import Path
 
 import pytest
 
+from commands.cli import main as cli_main
 from kinematics.config import ASSETS, DEFAULT_SCENE
 from tests.test_urdf_chain import _TREE, _write_tree
 from tests.urdf_fixtures import needs_robots
-from viewer import cell_cmd
-from viewer.cli import main as cli_main
 
 SCENES = ASSETS / "scenes"
 
@@ -63,7 +62,7 @@ def _scene(tmp_path: Path, *, urdf=_TREE, kind='"urdf"', mount=_MOUNT, allowed="
 
 
 def _run(capsys, *argv):
-    rc = cell_cmd.main([str(a) for a in argv])
+    rc = cli_main([str(a) for a in argv])
     out, err = capsys.readouterr()
     return rc, out, err
 
@@ -109,9 +108,11 @@ def test_check_any_cell(tmp_path, capsys):
 
 
 def test_check_paper_keeps_todays_output(capsys):
-    args = ["check", "--pose", "Fig. 12a: links intersect"]
-    rc, out, _ = _run(capsys, *args)
-    assert rc == cli_main(args) == 1
+    from commands.cli import build_parser, cmd_check
+
+    rc, out, _ = _run(capsys, "check", "--pose", "Fig. 12a: links intersect")
+    args = build_parser().parse_args(["check", "--pose", "Fig. 12a: links intersect"])
+    assert rc == cmd_check(args) == 1  # the paper's own command, called directly
     assert out == capsys.readouterr().out
     assert "COLLISION" in out and "legs [" in out
 

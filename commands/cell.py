@@ -3,14 +3,13 @@
 ``pairs`` lists the checked pairs and every excluded pair with its reason, and for capsules
 fitted around meshes how far each stands off its mesh (the gap of
 :mod:`kinematics.robots.capsule_fit`). ``check`` on the paper's cell is today's command
-(:func:`viewer.cli.cmd_check`, the fused kernel); on any other cell it checks the pose with
+(:func:`commands.cli.cmd_check`, the fused kernel); on any other cell it checks the pose with
 :meth:`kinematics.cell.Cell.check` and lists every colliding pair. Joint values come from
 ``--pose NAME`` and ``--joint ROBOT.JOINT_deg=VALUE`` (or ``_mm``), in the scene file's
 keys. Exit codes: 0 free, 1 collides, 2 bad input.
 
-Wiring (the command line files are moving to ``commands/``): ``register`` adds ``pairs``;
-``check`` is ``cmd_check_any`` with :func:`add_joint_argument` on today's ``check`` parser.
-:func:`main` is that command line for the two commands (tests, until the move lands).
+:mod:`commands.cli` adds ``pairs`` with :func:`register` and runs ``check`` as
+:func:`cmd_check_any`, with :func:`add_joint_argument` among its options.
 """
 
 from __future__ import annotations
@@ -19,7 +18,6 @@ import argparse
 import json
 import logging
 import math
-import sys
 from collections.abc import Sequence
 
 from kinematics.params import DEG, MM, ConfigError
@@ -203,37 +201,3 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_scene_argument(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_pairs)
-
-
-def add_check(sub: argparse._SubParsersAction) -> None:
-    """``check`` as it is once wired: today's options plus --joint, any cell."""
-    from .cli import add_pose_arguments, add_scene_argument
-
-    p = sub.add_parser("check", help="link interference of one pose (any scene)")
-    add_scene_argument(p)
-    add_pose_arguments(p)
-    add_joint_argument(p)
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--all-pairs", action="store_true", help="list every checked pair")
-    p.set_defaults(func=cmd_check_any)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``pairs`` and ``check`` (any cell) as a command line, with ``multirobot``'s exit codes."""
-    ap = argparse.ArgumentParser(prog="multirobot")
-    ap.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
-    sub = ap.add_subparsers(dest="command", required=True)
-    register(sub)
-    add_check(sub)
-    args = ap.parse_args(argv)
-    logging.basicConfig(level=max(logging.WARNING - 10 * args.verbose, logging.DEBUG),
-                        format="%(levelname)s %(name)s: %(message)s")  # fmt: skip
-    try:
-        return int(args.func(args) or 0)
-    except ConfigError as exc:
-        print(f"multirobot: error: {exc}", file=sys.stderr)  # noqa: T201
-        return 2
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
