@@ -191,3 +191,19 @@ def test_bad_joint_option(tmp_path, capsys):
         assert rc == 2 and frag in err, (opt, err)
     rc, _, err = _run(capsys, "check", p, "--z-mm", "400")
     assert rc == 2 and "options of the paper's cell" in err and "tripod.z_mm" in err
+
+
+def test_declared_capsule_in_the_scene(tmp_path, capsys):
+    p = _scene(tmp_path)
+    text = p.read_text().replace(
+        "[robots.joints]\nslide_mm",
+        "[robots.capsules]\narm = { p0_mm = [0, 0, 0], p1_mm = [100, 0, 0], radius_mm = 40 }\n\n"
+        "[robots.joints]\nslide_mm",
+    )
+    p.write_text(text)
+    res = json.loads(_run(capsys, "pairs", p, "--json")[1])
+    arm = next(b for b in res["bodies"] if b["name"] == "tree/arm")
+    assert arm["capsule"] == "declared" and arm["gap_mm"] is None
+    p.write_text(text.replace("arm = {", "nolink = {"))
+    rc, _, err = _run(capsys, "pairs", p)
+    assert rc == 2 and "capsules" in err and "nolink" in err
