@@ -308,12 +308,17 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
     sub = ap.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("check", help="link interference and tripod limits of one pose")
+    from . import cell
+
+    p = sub.add_parser(
+        "check", help="link interference of one pose, any scene (tripod limits: paper's cell)"
+    )
     add_scene_argument(p)
     add_pose_arguments(p)
+    cell.add_joint_argument(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--all-pairs", action="store_true", help="list every checked pair")
-    p.set_defaults(func=cmd_check)
+    p.set_defaults(func=cell.cmd_check_any)
 
     for register in _registrars():
         register(sub)
@@ -324,9 +329,9 @@ def _registrars():
     """Subcommands that live next to the code they drive (imported lazily when run)."""
     from sweep.cli import REGISTRARS as sweep_registrars
 
-    from . import subcommands
+    from . import cell, subcommands
 
-    return subcommands.REGISTRARS + sweep_registrars
+    return [*subcommands.REGISTRARS, cell.register, *sweep_registrars]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
