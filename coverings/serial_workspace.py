@@ -29,7 +29,7 @@ from kinematics.serial import planar_points
 
 from .interval import Interval, lower, upper
 from .voxels import VoxelSet
-from .workspace import Grid
+from .workspace import AREA_SLACK, Grid
 
 
 def serial_steps(scene: Scene, oversample: float = 1.0) -> np.ndarray:
@@ -57,11 +57,12 @@ def _mark2_seg(mask, org, inv_d, p, q, spacing):
 
 @njit(cache=True, inline="always")
 def _mark2_box(mask, org, delta, x, z):
-    """Every pixel meeting the Interval box (x, z)."""
-    i0 = np.int64(math.floor(lower(x) / delta + 0.5)) - org[0]
-    i1 = np.int64(math.floor(upper(x) / delta + 0.5)) - org[0]
-    k0 = np.int64(math.floor(lower(z) / delta + 0.5)) - org[2]
-    k1 = np.int64(math.floor(upper(z) / delta + 0.5)) - org[2]
+    """Every pixel meeting the Interval box (x, z) (bounds moved out by AREA_SLACK, which
+    also covers the rounding of the last lattice node to the joint limit)."""
+    i0 = np.int64(math.floor((lower(x) - AREA_SLACK) / delta + 0.5)) - org[0]
+    i1 = np.int64(math.floor((upper(x) + AREA_SLACK) / delta + 0.5)) - org[0]
+    k0 = np.int64(math.floor((lower(z) - AREA_SLACK) / delta + 0.5)) - org[2]
+    k1 = np.int64(math.floor((upper(z) + AREA_SLACK) / delta + 0.5)) - org[2]
     for i in range(max(i0, 0), min(i1, mask.shape[0] - 1) + 1):
         for k in range(max(k0, 0), min(k1, mask.shape[2] - 1) + 1):
             mask[i, 0, k] = 1

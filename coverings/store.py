@@ -49,7 +49,7 @@ SCHEMA_VERSION = 2
 #: Version of the computation (covering, lattice, mapping). Bump it whenever a change of the
 #: code changes the voxels a layer would get, so shipped files are recognised as stale: the
 #: parameter hash alone cannot see code changes.
-ALGORITHM_VERSION = 8
+ALGORITHM_VERSION = 9
 
 #: Every layer the tool computes: name -> (frame, scene parameter groups it depends on).
 LAYERS: dict[str, tuple[str, tuple[str, ...]]] = {

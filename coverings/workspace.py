@@ -51,6 +51,7 @@ from kinematics.model import CellModel
 from kinematics.params import Scene
 from kinematics.tripod import (
     LEG_DIRS,
+    leg_plane,
     platform_centre,
     platform_joint,
     platform_rotation,
@@ -231,17 +232,17 @@ def _mark_tool_enclosures(lo, hi, step, r, h, mask, org, delta):
         wt = (hi[b, 2] - lo[b, 2]) / nth
         for a in range(npsi):
             p0 = lo[b, 1] + a * wp
-            psi = Interval(p0, hi[b, 1] if a == npsi - 1 else p0 + wp)
+            psi = Interval(p0, hi[b, 1] if a == npsi - 1 else lo[b, 1] + (a + 1) * wp)
             sp = math.sin(psi)
             cp = math.cos(psi)
             for c in range(nth):
                 t0 = lo[b, 2] + c * wt
-                theta = Interval(t0, hi[b, 2] if c == nth - 1 else t0 + wt)
+                theta = Interval(t0, hi[b, 2] if c == nth - 1 else lo[b, 2] + (c + 1) * wt)
                 st = math.sin(theta)
                 ct = math.cos(theta)
                 for e in range(nz):
                     z0 = lo[b, 0] + e * wz
-                    z = Interval(z0, hi[b, 0] if e == nz - 1 else z0 + wz)
+                    z = Interval(z0, hi[b, 0] if e == nz - 1 else lo[b, 0] + (e + 1) * wz)
                     p = tool_point_closed(z, sp, cp, st, ct, r, h)
                     i0 = np.int64(math.floor(lower(p[0]) / delta + 0.5)) - org[0]
                     i1 = np.int64(math.floor(upper(p[0]) / delta + 0.5)) - org[0]
@@ -308,6 +309,225 @@ def _mark_legs(emask, e_org, de, R, spacing, mask, org, inv_d):
                     rho = (a + e_org[0]) * de
                     zz = (c + e_org[1]) * de
                     _mark_segment(mask, org, inv_d, d, (rho * ux, rho * uy, zz), spacing)
+
+
+# ------------------------------------------------------------------------ certified area
+#
+# The possible technological area is an outer enclosure: for each lattice cell of every
+# inner and boundary box, interval enclosures of the link end points (E_i from the legs'
+# plane closed form, O as their centroid, O' closed form) and, for each link, every voxel
+# meeting the convex hull of its two end boxes (a link point (1-t)p + tq, p, q in the end
+# boxes, lies in that hull). The hull is covered by t-slabs: over t ∈ [t0, t1] each
+# coordinate is linear in t, so the box spanned by the end boxes' blends at t0 and t1
+# holds the slab exactly. Every bound is moved outward by AREA_SLACK before it is turned
+# into a voxel index (far above the rounding of the blends, ~1e-16 m).
+
+AREA_SLACK = 1e-12  # [m] outward slack on every enclosure bound
+#: Lattice steps per enclosure cell along each axis (2: 8x fewer cells than nodes, 3 %
+#: more voxels than 1 at δ = 5 mm, 5x faster)
+AREA_CELL_STEPS = 2.0
+_HULL_STEP = 0.5  # slab length along a link, in voxels
+
+
+@njit(cache=True, inline="always")
+def _mark_box(mask, org, delta, lo0, lo1, lo2, hi0, hi1, hi2):
+    """Mark every voxel meeting the box [lo, hi] (bounds moved out by AREA_SLACK); returns
+    the number of voxels that fell off the grid."""
+    i0 = np.int64(math.floor((lo0 - AREA_SLACK) / delta + 0.5)) - org[0]
+    i1 = np.int64(math.floor((hi0 + AREA_SLACK) / delta + 0.5)) - org[0]
+    j0 = np.int64(math.floor((lo1 - AREA_SLACK) / delta + 0.5)) - org[1]
+    j1 = np.int64(math.floor((hi1 + AREA_SLACK) / delta + 0.5)) - org[1]
+    k0 = np.int64(math.floor((lo2 - AREA_SLACK) / delta + 0.5)) - org[2]
+    k1 = np.int64(math.floor((hi2 + AREA_SLACK) / delta + 0.5)) - org[2]
+    lost = 0
+    if i0 < 0 or j0 < 0 or k0 < 0:
+        lost += 1
+    if i1 >= mask.shape[0] or j1 >= mask.shape[1] or k1 >= mask.shape[2]:
+        lost += 1
+    for i in range(max(i0, 0), min(i1, mask.shape[0] - 1) + 1):
+        for j in range(max(j0, 0), min(j1, mask.shape[1] - 1) + 1):
+            for k in range(max(k0, 0), min(k1, mask.shape[2] - 1) + 1):
+                mask[i, j, k] = 1
+    return lost
+
+
+@njit(cache=True, inline="always")
+def _mark_hull(mask, org, delta, plo, phi, qlo, qhi):
+    """Mark every voxel meeting the convex hull of the boxes [plo, phi] and [qlo, qhi]
+    (3-tuples [m]) by t-slabs of ≤ _HULL_STEP·δ; returns the voxels that fell off the grid."""
+    d = 0.0
+    for k in range(3):
+        d = max(d, abs(qlo[k] - plo[k]), abs(qhi[k] - phi[k]))
+    n = max(1, np.int64(math.ceil(d / (_HULL_STEP * delta))))
+    lost = 0
+    for s in range(n):
+        t0 = s / n
+        t1 = (s + 1) / n
+        a0 = (1.0 - t0) * plo[0] + t0 * qlo[0]
+        a1 = (1.0 - t1) * plo[0] + t1 * qlo[0]
+        b0 = (1.0 - t0) * plo[1] + t0 * qlo[1]
+        b1 = (1.0 - t1) * plo[1] + t1 * qlo[1]
+        c0 = (1.0 - t0) * plo[2] + t0 * qlo[2]
+        c1 = (1.0 - t1) * plo[2] + t1 * qlo[2]
+        u0 = (1.0 - t0) * phi[0] + t0 * qhi[0]
+        u1 = (1.0 - t1) * phi[0] + t1 * qhi[0]
+        v0 = (1.0 - t0) * phi[1] + t0 * qhi[1]
+        v1 = (1.0 - t1) * phi[1] + t1 * qhi[1]
+        w0 = (1.0 - t0) * phi[2] + t0 * qhi[2]
+        w1 = (1.0 - t1) * phi[2] + t1 * qhi[2]
+        lost += _mark_box(mask, org, delta, min(a0, a1), min(b0, b1), min(c0, c1),
+                          max(u0, u1), max(v0, v1), max(w0, w1))  # fmt: skip
+    return lost
+
+
+@njit(cache=True, inline="always")
+def _ibox(p):
+    """(lo, hi) 3-tuples of an Interval 3-tuple."""
+    return (lower(p[0]), lower(p[1]), lower(p[2])), (upper(p[0]), upper(p[1]), upper(p[2]))
+
+
+@njit(cache=True, inline="always")
+def _touches_turntable(e, tt):
+    """Is the joint E_i (Interval 3-tuple) within the link radius of the turntable box for
+    every point of its enclosure? tt = (x_lo, y_lo, z_lo, x_hi, y_hi, z_hi, radius) [m], a
+    negative radius: never. Then its platform edges' capsules touch the turntable (a link
+    intersection: the configurations are not feasible)."""
+    rad = tt[6]
+    if rad < 0.0:
+        return False
+    m = 1e-9  # [m] margin, far above rounding
+    return (lower(e[0]) >= tt[0] + m and upper(e[0]) <= tt[3] - m
+            and lower(e[1]) >= tt[1] + m and upper(e[1]) <= tt[4] - m
+            and lower(e[2]) >= tt[2] - rad + m and upper(e[2]) <= tt[5] + rad - m)  # fmt: skip
+
+
+@njit(cache=True)
+def _mark_cell(z, sp, cp, st, ct, r, h, delta, mask, org, emask, e_org, de, tt):
+    """One lattice cell of :func:`_mark_area_enclosures` (Interval z and sines / cosines);
+    nothing is marked when the cell is proven to collide with the turntable (``tt``)."""
+    q0 = leg_plane(z, sp, cp, st, ct, r, 0)
+    q1 = leg_plane(z, sp, cp, st, ct, r, 1)
+    q2 = leg_plane(z, sp, cp, st, ct, r, 2)
+    e0 = (q0[0] * LEG_DIRS[0][0], q0[0] * LEG_DIRS[0][1], q0[1])
+    e1 = (q1[0] * LEG_DIRS[1][0], q1[0] * LEG_DIRS[1][1], q1[1])
+    e2 = (q2[0] * LEG_DIRS[2][0], q2[0] * LEG_DIRS[2][1], q2[1])
+    if _touches_turntable(e0, tt) or _touches_turntable(e1, tt) or _touches_turntable(e2, tt):
+        return 0
+    # O is the centroid of the E_i (the E_i^(2) sum to zero)
+    o = ((e0[0] + e1[0] + e2[0]) / 3.0, (e0[1] + e1[1] + e2[1]) / 3.0,
+         (e0[2] + e1[2] + e2[2]) / 3.0)  # fmt: skip
+    op = tool_point_closed(z, sp, cp, st, ct, r, h)
+    l0, h0 = _ibox(e0)
+    l1, h1 = _ibox(e1)
+    l2, h2 = _ibox(e2)
+    lo_, ho_ = _ibox(o)
+    lt, ht = _ibox(op)
+    n_lost = _mark_hull(mask, org, delta, l0, h0, l1, h1)
+    n_lost += _mark_hull(mask, org, delta, l1, h1, l2, h2)
+    n_lost += _mark_hull(mask, org, delta, l2, h2, l0, h0)
+    n_lost += _mark_hull(mask, org, delta, lo_, ho_, lt, ht)
+    for i in range(3):
+        q = q0 if i == 0 else (q1 if i == 1 else q2)
+        a0 = np.int64(math.floor((lower(q[0]) - AREA_SLACK) / de + 0.5))
+        a1 = np.int64(math.floor((upper(q[0]) + AREA_SLACK) / de + 0.5))
+        c0 = np.int64(math.floor((lower(q[1]) - AREA_SLACK) / de + 0.5))
+        c1 = np.int64(math.floor((upper(q[1]) + AREA_SLACK) / de + 0.5))
+        a0 -= e_org[0]
+        a1 -= e_org[0]
+        c0 -= e_org[1]
+        c1 -= e_org[1]
+        if a0 < 0 or c0 < 0 or a1 >= emask.shape[1] or c1 >= emask.shape[2]:
+            n_lost += 1
+        for aa in range(max(a0, 0), min(a1, emask.shape[1] - 1) + 1):
+            for cc in range(max(c0, 0), min(c1, emask.shape[2] - 1) + 1):
+                emask[i, aa, cc] = 1
+    return n_lost
+
+
+@njit(cache=True, parallel=True)
+def _mark_area_enclosures(lo, hi, step, r, h, delta, mask, org, emask, e_org, de, tt):
+    """For every lattice cell of the boxes: the hulls of the platform edges and the tool
+    axis into mask, the in-plane enclosure (ρ_i, z_Ei) of each E_i into emask[i] (cells of
+    side de); returns the voxels and in-plane cells that fell off their grids."""
+    lost = np.zeros(lo.shape[0], np.int64)
+    for b in prange(lo.shape[0]):
+        nz = max(1, math.ceil((hi[b, 0] - lo[b, 0]) / step[0] - 1e-9))
+        npsi = max(1, math.ceil((hi[b, 1] - lo[b, 1]) / step[1] - 1e-9))
+        nth = max(1, math.ceil((hi[b, 2] - lo[b, 2]) / step[2] - 1e-9))
+        wz = (hi[b, 0] - lo[b, 0]) / nz
+        wp = (hi[b, 1] - lo[b, 1]) / npsi
+        wt = (hi[b, 2] - lo[b, 2]) / nth
+        for a in range(npsi):
+            p0 = lo[b, 1] + a * wp
+            psi = Interval(p0, hi[b, 1] if a == npsi - 1 else lo[b, 1] + (a + 1) * wp)
+            sp = math.sin(psi)
+            cp = math.cos(psi)
+            for c in range(nth):
+                t0 = lo[b, 2] + c * wt
+                theta = Interval(t0, hi[b, 2] if c == nth - 1 else lo[b, 2] + (c + 1) * wt)
+                st = math.sin(theta)
+                ct = math.cos(theta)
+                for e in range(nz):
+                    z0 = lo[b, 0] + e * wz
+                    z = Interval(z0, hi[b, 0] if e == nz - 1 else lo[b, 0] + (e + 1) * wz)
+                    lost[b] += _mark_cell(z, sp, cp, st, ct, r, h, delta, mask, org, emask,
+                                          e_org, de, tt)
+    return lost.sum()
+
+
+@njit(cache=True, parallel=True)
+def _mark_leg_hulls(emask, e_org, de, R, delta, mask, org):
+    """Every voxel meeting the hull of D_i and an in-plane cell of emask[i] (the closed cell
+    [ρ ± de/2] × [z ± de/2] of leg i's plane); returns the voxels that fell off the grid."""
+    lost = np.zeros(emask.shape[1], np.int64)
+    for a in prange(emask.shape[1]):
+        for i in range(3):
+            ux = LEG_DIRS[i][0]
+            uy = LEG_DIRS[i][1]
+            d = (R * ux, R * uy, 0.0)
+            r0 = (a + e_org[0] - 0.5) * de
+            r1 = (a + e_org[0] + 0.5) * de
+            x0 = min(r0 * ux, r1 * ux)
+            x1 = max(r0 * ux, r1 * ux)
+            y0 = min(r0 * uy, r1 * uy)
+            y1 = max(r0 * uy, r1 * uy)
+            for c in range(emask.shape[2]):
+                if emask[i, a, c]:
+                    z0 = (c + e_org[1] - 0.5) * de
+                    z1 = (c + e_org[1] + 0.5) * de
+                    lost[a] += _mark_hull(mask, org, delta, d, d, (x0, y0, z0), (x1, y1, z1))
+    return lost.sum()
+
+
+def certified_area(lo: np.ndarray, hi: np.ndarray, step: np.ndarray, r: float, R: float,
+                   h: float, delta: float, g_lo: np.ndarray, g_hi: np.ndarray,
+                   turntable=None) -> VoxelSet:  # fmt: skip
+    """Voxels (frame 1) meeting the interval enclosure of every tripod link axis (legs,
+    platform edges, tool axis OO', base edges) over every lattice cell (steps ``step``) of
+    the boxes [lo, hi] (n, 3) in (z, ψ, θ): a guaranteed outer set of every link point of
+    every configuration in the boxes. ``g_lo``/``g_hi`` [m]: the grid (an error if an
+    enclosure leaves it). ``turntable`` = (lo (3,), hi (3,), link radius) [m] leaves out
+    the cells where interval arithmetic proves a platform joint E_i within the link radius
+    of the turntable box (every configuration there has a platform edge touching it: a
+    link intersection, as :mod:`kinematics.interference` counts it)."""
+    g = Grid.around(g_lo, g_hi, delta)
+    de = delta / 2
+    e_lo = np.floor(np.array([-(R + 2 * r), g_lo[2]]) / de).astype(np.int64) - 2
+    e_hi = np.floor(np.array([R + 2 * r, g_hi[2]]) / de).astype(np.int64) + 2
+    emask = np.zeros((3, *(e_hi - e_lo + 1)), dtype=np.uint8)
+    tt = (0.0,) * 6 + (-1.0,)
+    if turntable is not None:
+        t_lo, t_hi, rad = turntable
+        tt = (*(float(v) for v in t_lo), *(float(v) for v in t_hi), float(rad))
+    lost = _mark_area_enclosures(np.ascontiguousarray(lo), np.ascontiguousarray(hi), step, r,
+                                 h, delta, g.mask, g.origin, emask, e_lo, de, tt)  # fmt: skip
+    lost += _mark_leg_hulls(emask, e_lo, de, R, delta, g.mask, g.origin)
+    for i in range(3):  # base edges (static, part of the robot)
+        p, q = _base(R, i), _base(R, (i + 1) % 3)
+        lost += _mark_hull(g.mask, g.origin, delta, p, p, q, q)
+    if lost:
+        raise RuntimeError(f"{lost} link enclosures left the area grid (bug)")
+    return g.voxels()
 
 
 # ------------------------------------------------------------------------ proven points
@@ -532,12 +752,16 @@ def tripod_workspace(
     oversample: float = 1.0,
     paving: Paving | None = None,
     link_model: CellModel | None = None,
+    area_method: str = "certified",
     progress=None,
 ) -> TripodWorkspace:
     """Compute the workspace (and technological area) of the scene's tripod in frame 1.
 
     ``link_model`` sets the pairs checked at the nodes (default: every tripod-internal pair,
     turntable included: ``CellModel.from_scene(scene, pairs="tripod")``).
+    ``area_method``: "certified" (default: the possible area is the interval enclosure of
+    :func:`certified_area`, a guaranteed outer set) or "sampled" (the paper's: link points
+    of the intersection-free lattice nodes, for comparison).
     """
     tp = scene.tripod
     delta = scene.covering.delta
@@ -632,19 +856,37 @@ def tripod_workspace(
         de = delta / 4
         e_lo = np.floor(np.array([-(r + r), lo0[0] - r]) / de).astype(np.int64) - 2
         e_hi = np.floor(np.array([R + r + r, hi0[0] + r]) / de).astype(np.int64) + 2
-        # possible: every link sample of every intersection-free node (legs joined to the
-        # in-plane E cells), certain: only points of proven nodes (proven_area_points)
-        g = Grid.around(a_lo, a_hi, delta)
-        emask = np.zeros((3, *(e_hi - e_lo + 1)), dtype=np.uint8)
-        _mark_area_nodes(nodes, free, r, h, spacing, g.mask, g.origin, inv_d, emask, e_lo,
-                         1.0 / de)  # fmt: skip
-        _mark_legs(emask, e_lo, de, R, spacing, g.mask, g.origin, inv_d)
-        for i in range(3):  # base edges (static, part of the robot)
-            _mark_segment(g.mask, g.origin, inv_d, _base(R, i), _base(R, (i + 1) % 3),
-                          spacing)  # fmt: skip
         area_points = proven_area_points(nodes, proven & free, r, R, h, delta, lo0, hi0)
         area_inner = VoxelSet.from_points(area_points, delta, frame="frame1")
-        area_boundary = g.voxels() - area_inner
+        if area_method == "certified":
+            # possible: interval enclosures of every link over every lattice cell of every
+            # inner and boundary box (a guaranteed outer set); certain: proven points only
+            pad = 8 * delta
+            model = link_model or CellModel.from_scene(scene, pairs="tripod")
+            tt = None  # cells proven to hit the turntable: only if the model checks it
+            edges = ("platform12", "platform23", "platform31")
+            if check_links and all(f"{e}–turntable" in model.pair_names() for e in edges):
+                t_lo, t_hi = scene.turntable.box_frame1()
+                rad = min(float(model.radii[model.body_names.index(e)]) for e in edges)
+                tt = (t_lo, t_hi, rad)
+            possible_area = certified_area(all_lo, all_hi, step * AREA_CELL_STEPS, r, R, h,
+                                           delta, a_lo - pad, a_hi + pad, tt)  # fmt: skip
+        elif area_method == "sampled":
+            # the paper's definition: every link sample of every intersection-free node
+            # (legs joined to the in-plane E cells)
+            g = Grid.around(a_lo, a_hi, delta)
+            emask = np.zeros((3, *(e_hi - e_lo + 1)), dtype=np.uint8)
+            _mark_area_nodes(nodes, free, r, h, spacing, g.mask, g.origin, inv_d, emask, e_lo,
+                             1.0 / de)  # fmt: skip
+            _mark_legs(emask, e_lo, de, R, spacing, g.mask, g.origin, inv_d)
+            for i in range(3):  # base edges (static, part of the robot)
+                _mark_segment(g.mask, g.origin, inv_d, _base(R, i), _base(R, (i + 1) % 3),
+                              spacing)  # fmt: skip
+            possible_area = g.voxels()
+        else:
+            raise ValueError(f"area_method must be 'certified' or 'sampled', got {area_method!r}")
+        area_boundary = possible_area - area_inner
+        stats["area_method"] = area_method
         stats["area_points"] = int(area_points.shape[0])
         stats["area_s"] = time.perf_counter() - t3
     stats["total_s"] = time.perf_counter() - t0

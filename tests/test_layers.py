@@ -7,12 +7,17 @@ code that made them:
   kinematics functions: leg lengths, joint angles, det J sign, ranges, and no tripod link
   intersection (exact capsule check) where the layer requires it;
 * random feasible configurations never put O' outside the workspace layers' *possible* sets
-  (the φ-swept one at the φ values it sweeps).
+  (the φ-swept one at the φ values it sweeps), nor a point of a link axis outside the area
+  layers' *possible* sets (tripod frame 1 and the serial arm's plane).
+
+``MULTIROBOT_AREA_SAMPLES`` sets the number of feasible configurations of the area tests
+(default 10⁵; the README's figure was measured with 10⁶).
 """
 
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -30,6 +35,8 @@ from kinematics.tripod import legs_and_jacobian, tripod_points
 LINKS = ((0, 3), (1, 4), (2, 5), (3, 4), (4, 5), (5, 3), (6, 7), (0, 1), (1, 2), (2, 0))
 TOOL = ((7, 7),)
 N_VOXELS = 2000
+N_AREA = int(os.environ.get("MULTIROBOT_AREA_SAMPLES", "100000"))
+POINTS_PER_LINK = 20  # the two ends and 18 random points
 MARGIN = 1e-9
 
 
@@ -338,3 +345,58 @@ def test_feasible_configurations_never_fall_outside_possible(scene, layers, name
         out = ~lay.possible.contains(p)
         assert not out.any(), f"{name}: feasible O' outside possible: {q[out][:5].tolist()}"
         n_ok += len(q)
+
+
+def _link_params(rng, n):
+    """(n, POINTS_PER_LINK) parameters along a link: both ends and uniform random ones."""
+    s = rng.random((n, POINTS_PER_LINK))
+    s[:, 0], s[:, 1] = 0.0, 1.0
+    return s
+
+
+def test_feasible_link_points_never_fall_outside_the_possible_area(scene, layers, model):
+    """N_AREA random configurations, feasible (constraints and no tripod link intersection),
+    POINTS_PER_LINK points on each of the ten link axes: none outside tripod_area's possible
+    set (frame 1)."""
+    lay = layers["tripod_area"]
+    cons = layers["tripod_workspace"].meta["constraints"]
+    t = scene.tripod
+    rng = np.random.default_rng(17)
+    links = np.array(LINKS)
+    n_ok = 0
+    while n_ok < N_AREA:
+        q = random_configs(scene, 50_000, rng)
+        q = q[feasible(scene, cons, q, model)][: N_AREA - n_ok]
+        pts = tripod_points(q, t.platform_radius, t.base_radius, t.tool_offset)[:, 0]  # (n, 8, 3)
+        s = _link_params(rng, len(q) * len(links)).reshape(len(q), len(links), -1, 1)
+        a, b = pts[:, links[:, 0], None], pts[:, links[:, 1], None]
+        p = (a + s * (b - a)).reshape(-1, 3)
+        out = ~lay.possible.contains(p)
+        if out.any():
+            k = np.flatnonzero(out)[:5] // (len(links) * POINTS_PER_LINK)
+            raise AssertionError(f"feasible link points outside possible: {q[k].tolist()}")
+        n_ok += len(q)
+    assert n_ok >= N_AREA
+
+
+def test_serial_link_points_never_fall_outside_the_possible_area(scene, layers):
+    """N_AREA random joint vectors in the joint box (eq. 53), POINTS_PER_LINK points on each
+    link axis, by our own forward kinematics: none outside serial_area's possible set."""
+    lay = layers["serial_area"]
+    ss = scene.serial
+    lo, hi = np.array(ss.joint_min), np.array(ss.joint_max)
+    rng = np.random.default_rng(19)
+    for start in range(0, N_AREA, 100_000):
+        n = min(100_000, N_AREA - start)
+        th = lo + (hi - lo) * rng.random((n, 3))
+        th[:8] = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])
+                           for c in (lo[2], hi[2])])  # fmt: skip  (the joint box's corners)
+        ang = np.cumsum(th, axis=1)
+        steps = np.array(ss.link_lengths)[None, :, None] * np.stack([np.cos(ang), np.sin(ang)], -1)
+        joints = np.concatenate([np.zeros((n, 1, 2)), np.cumsum(steps, axis=1)], axis=1)
+        s = _link_params(rng, n * 3).reshape(n, 3, -1, 1)
+        a, b = joints[:, :3, None], joints[:, 1:, None]
+        p = (a + s * (b - a)).reshape(-1, 2)
+        p3 = np.c_[p[:, 0], np.zeros(len(p)), p[:, 1]]
+        out = ~lay.possible.contains(p3)
+        assert not out.any(), f"serial link points outside possible: {th[np.flatnonzero(out)[:5] // (3 * POINTS_PER_LINK)].tolist()}"
