@@ -470,8 +470,9 @@ def _mark_area_enclosures(lo, hi, step, r, h, delta, mask, org, emask, e_org, de
                 for e in range(nz):
                     z0 = lo[b, 0] + e * wz
                     z = Interval(z0, hi[b, 0] if e == nz - 1 else lo[b, 0] + (e + 1) * wz)
-                    lost[b] += _mark_cell(z, sp, cp, st, ct, r, h, delta, mask, org, emask,
-                                          e_org, de, tt)
+                    lost[b] += _mark_cell(
+                        z, sp, cp, st, ct, r, h, delta, mask, org, emask, e_org, de, tt
+                    )
     return lost.sum()
 
 
@@ -515,7 +516,7 @@ def certified_area(lo: np.ndarray, hi: np.ndarray, step: np.ndarray, r: float, R
     e_lo = np.floor(np.array([-(R + 2 * r), g_lo[2]]) / de).astype(np.int64) - 2
     e_hi = np.floor(np.array([R + 2 * r, g_hi[2]]) / de).astype(np.int64) + 2
     emask = np.zeros((3, *(e_hi - e_lo + 1)), dtype=np.uint8)
-    tt = (0.0,) * 6 + (-1.0,)
+    tt: tuple[float, ...] = (0.0,) * 6 + (-1.0,)
     if turntable is not None:
         t_lo, t_hi, rad = turntable
         tt = (*(float(v) for v in t_lo), *(float(v) for v in t_hi), float(rad))

@@ -389,8 +389,9 @@ def test_serial_link_points_never_fall_outside_the_possible_area(scene, layers):
     for start in range(0, N_AREA, 100_000):
         n = min(100_000, N_AREA - start)
         th = lo + (hi - lo) * rng.random((n, 3))
-        th[:8] = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])
-                           for c in (lo[2], hi[2])])  # fmt: skip  (the joint box's corners)
+        th[:8] = np.array(
+            [[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])]
+        )  # fmt: skip  (the joint box's corners)
         ang = np.cumsum(th, axis=1)
         steps = np.array(ss.link_lengths)[None, :, None] * np.stack([np.cos(ang), np.sin(ang)], -1)
         joints = np.concatenate([np.zeros((n, 1, 2)), np.cumsum(steps, axis=1)], axis=1)
@@ -399,4 +400,5 @@ def test_serial_link_points_never_fall_outside_the_possible_area(scene, layers):
         p = (a + s * (b - a)).reshape(-1, 2)
         p3 = np.c_[p[:, 0], np.zeros(len(p)), p[:, 1]]
         out = ~lay.possible.contains(p3)
-        assert not out.any(), f"serial link points outside possible: {th[np.flatnonzero(out)[:5] // (3 * POINTS_PER_LINK)].tolist()}"
+        bad = th[np.flatnonzero(out)[:5] // (3 * POINTS_PER_LINK)]
+        assert not out.any(), f"serial link points outside possible: {bad.tolist()}"
