@@ -7,8 +7,10 @@
   sets moved into frame 0 (eq. 18) by :mod:`coverings.phi_sweep`: certain voxels from the moved
   proven points behind the frame-1 certain sets (never from moved cell centres, which need
   not be reachable), possible voxels = every voxel meeting a moved frame-1 possible cell.
-  Note: points far from the tilt axis move ρ·Δφ between two steps (20 mm at ρ = 0.6 m for
-  2°), so the union of steps is a sampling of the continuous sweep;
+  The possible sets enclose the continuous range of φ (:func:`sweep_possible`, mode
+  "interval"); mode "sampled" keeps the paper's steps (points far from the tilt axis move
+  ρ·Δφ between two steps, 20 mm at ρ = 0.6 m for 2°: a sampling of the sweep). The certain
+  sets use the sampled φ values (any φ in range is a valid tilt);
 * ``serial_workspace`` / ``serial_area`` (the arm's plane frame):
   :func:`coverings.serial_workspace.serial_workspace`.
 """
@@ -16,6 +18,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from collections.abc import Callable
@@ -65,11 +68,54 @@ def sweep_certain(scene: Scene, points: np.ndarray, delta: float | None = None) 
     return sweep_points(points, rot, tr, d, frame="frame0")
 
 
-def sweep_possible(scene: Scene, vox: VoxelSet) -> VoxelSet:
-    """Frame-0 voxels meeting a cell of ``vox`` (frame 1) moved by a φ of the sweep: holds
-    every moved point of the cells (a guaranteed outer set for the φ values swept)."""
-    rot, tr = phi_motions(scene)
-    return sweep_cells_outer(vox, rot, tr, frame="frame0")
+#: Largest move [voxels] of a point of the swept set between the middle and an end of a
+#: φ sub-interval of the continuous sweep (sets the number of sub-intervals)
+PHI_CHORD_VOXELS = 0.25
+
+
+def phi_intervals(scene: Scene, reach: float, delta: float | None = None) -> np.ndarray:
+    """(K, 2) φ sub-intervals [rad] tiling [φ_min, φ_max] (consecutive ones share their end
+    exactly), narrow enough that no point within ``reach`` [m] of the tilt axis moves more
+    than PHI_CHORD_VOXELS·δ from where it is at the middle angle."""
+    lo, hi = scene.tripod.phi_range
+    d = scene.covering.delta if delta is None else delta
+    w = 4.0 * math.asin(min(1.0, PHI_CHORD_VOXELS * d / (2.0 * max(reach, d))))
+    k = max(1, math.ceil((hi - lo) / w))
+    edges = lo + (hi - lo) * np.arange(k + 1) / k
+    edges[-1] = hi
+    return np.c_[edges[:-1], edges[1:]]
+
+
+def sweep_possible(scene: Scene, vox: VoxelSet, mode: str = "interval") -> VoxelSet:
+    """Frame-0 voxels meeting a cell of ``vox`` (frame 1) moved by a tilt of the sweep.
+
+    ``mode`` = "interval" (default): φ over the whole continuous range [φ_min, φ_max], in
+    sub-intervals (:func:`phi_intervals`), each enclosed by the cells moved at its middle
+    angle and enlarged by the chord bound 2ρ·sin(w/4) (ρ a bound of the cell's distance from
+    the tilt axis, w the sub-interval's width): holds every point of every cell moved by
+    every φ of the range (a guaranteed outer set of the continuous sweep). "sampled": the
+    φ values of :func:`phi_values` only (the paper's sweep in steps of
+    ``covering.phi_step``), which misses points between two sample angles."""
+    tp = scene.tripod
+    if mode == "sampled":
+        rot, tr = phi_motions(scene)
+        return sweep_cells_outer(vox, rot, tr, frame="frame0")
+    if mode != "interval":
+        raise ValueError(f"mode must be 'interval' or 'sampled', got {mode!r}")
+    if vox.is_empty:
+        return VoxelSet.empty(vox.delta, frame="frame0")
+    axis_point = np.array([-tp.base_offset_x, 0.0, 0.0])
+    lo, hi = vox.bounds()
+    corners = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])
+                        for c in (lo[2], hi[2])])  # fmt: skip
+    reach = float(np.hypot(corners[:, 0] - axis_point[0], corners[:, 2]).max())
+    iv = phi_intervals(scene, reach, vox.delta)
+    ms = [frame1_transform(0.5 * (a + b), tp.base_offset_x, tp.base_offset_y) for a, b in iv]
+    rot = np.array([m[0] for m in ms])
+    tr = np.array([m[1] for m in ms])
+    grow = 2.0 * np.sin(0.25 * (iv[:, 1] - iv[:, 0]))
+    return sweep_cells_outer(vox, rot, tr, frame="frame0", grow=grow,
+                             axis=(axis_point, np.array([0.0, 1.0, 0.0])))  # fmt: skip
 
 
 def compute_layers(
@@ -78,9 +124,13 @@ def compute_layers(
     *,
     progress: Progress | None = None,
     constraints: TripodConstraints | None = None,
+    phi_sweep: str = "interval",
 ) -> dict[str, Layer]:
     """Compute the named layers (default: all) for ``scene``; ``constraints`` overrides the
-    tripod constraints implied by the scene (det J sign, joint angles)."""
+    tripod constraints implied by the scene (det J sign, joint angles); ``phi_sweep``: the
+    swept layers' possible sets over the continuous φ range ("interval") or at the sampled
+    φ values of ``covering.phi_step`` ("sampled", the paper's figure; see
+    :func:`sweep_possible`)."""
     names = list(names or LAYERS)
     unknown = set(names) - set(LAYERS)
     if unknown:
@@ -122,10 +172,10 @@ def compute_layers(
         for n in (n for n in names if n.endswith("_swept")):
             b = n.removesuffix("_swept")
             inner = sweep_certain(scene, points[b], delta)
-            possible = sweep_possible(scene, tri[b][0] | tri[b][1]) | inner
+            possible = sweep_possible(scene, tri[b][0] | tri[b][1], phi_sweep) | inner
             out[n] = Layer(
                 n, "frame0", inner, possible - inner,
-                {"phi_deg": [float(p / DEG) for p in phi_values(scene)]},
+                {"phi_deg": [float(p / DEG) for p in phi_values(scene)], "phi_sweep": phi_sweep},
             )  # fmt: skip
     if any(n.startswith("serial") for n in names):
         if progress is not None:
@@ -150,9 +200,11 @@ def compute_and_save(
     *,
     progress: Progress | None = None,
     constraints: TripodConstraints | None = None,
+    phi_sweep: str = "interval",
 ) -> dict[str, Layer]:
     """Compute the layers and write them next to each other (see :mod:`coverings.store`)."""
-    layers = compute_layers(scene, names, progress=progress, constraints=constraints)
+    layers = compute_layers(scene, names, progress=progress, constraints=constraints,
+                            phi_sweep=phi_sweep)  # fmt: skip
     for name, layer in layers.items():
         save_layer(layer, layer_path(scene, name, directory), scene)
     return layers

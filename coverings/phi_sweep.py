@@ -26,6 +26,8 @@ from .voxels import VoxelSet
 
 __all__ = ["sweep_cells_outer", "sweep_points"]
 
+_GROW_SLACK = 1e-9  # [voxels] added to an enlarged cell's half side (rounding of ρ, R, t)
+
 
 def _motions(rotations, translations) -> tuple[np.ndarray, np.ndarray]:
     rot = np.ascontiguousarray(rotations, dtype=np.float64)
@@ -99,19 +101,19 @@ def sweep_points(points, rotations, translations, delta: float, *, frame=None) -
 
 
 @njit(cache=True, inline="always")
-def _boxes_meet(d0, d1, d2, R, k, a):
+def _boxes_meet(d0, d1, d2, R, k, a, b):
     """Do the open cube of half side a, axes = columns of R[k], centred at -d, and the
-    axis-aligned open cube of half side a centred at 0 meet (separating-axis test, 15 axes;
+    axis-aligned open cube of half side b centred at 0 meet (separating-axis test, 15 axes;
     open: the half-open cells meet iff their interiors do, or they share a face the same way
     up, which only the identity-like axes see and the half-open convention excludes)?"""
     d = (d0, d1, d2)
     for i in range(3):  # the voxel's axes
         rb = a * (abs(R[k, i, 0]) + abs(R[k, i, 1]) + abs(R[k, i, 2]))
-        if abs(d[i]) >= a + rb:
+        if abs(d[i]) >= b + rb:
             return False
     for j in range(3):  # the moved cell's axes
         s = d[0] * R[k, 0, j] + d[1] * R[k, 1, j] + d[2] * R[k, 2, j]
-        ra = a * (abs(R[k, 0, j]) + abs(R[k, 1, j]) + abs(R[k, 2, j]))
+        ra = b * (abs(R[k, 0, j]) + abs(R[k, 1, j]) + abs(R[k, 2, j]))
         if abs(s) >= ra + a:
             return False
     for i in range(3):  # cross products of an axis of each
@@ -120,7 +122,7 @@ def _boxes_meet(d0, d1, d2, R, k, a):
         for j in range(3):
             j1 = (j + 1) % 3
             j2 = (j + 2) % 3
-            ra = a * (abs(R[k, i2, j]) + abs(R[k, i1, j]))
+            ra = b * (abs(R[k, i2, j]) + abs(R[k, i1, j]))
             rb = a * (abs(R[k, i, j2]) + abs(R[k, i, j1]))
             if abs(d[i2] * R[k, i1, j] - d[i1] * R[k, i2, j]) >= ra + rb and ra + rb > 0:
                 return False
@@ -128,18 +130,31 @@ def _boxes_meet(d0, d1, d2, R, k, a):
 
 
 @njit(cache=True, parallel=True)
-def _kernel_mark_cells(ijk, rot, tr, delta, org, mask):
+def _kernel_mark_cells(ijk, rot, tr, delta, org, mask, grow, axis):
     """Mark every voxel meeting a moved cell; returns #candidate voxels off the grid.
 
     Works in voxel units (index space), where the centres of the cells are integers: the
-    identity and integer shifts are then exact."""
-    a = 0.5
+    identity and integer shifts are then exact. With grow[k] > 0 the moved cell's half side
+    is 0.5 + grow[k]·ρ + _GROW_SLACK, ρ [voxels] an upper bound of the distance of the
+    cell's points from the line axis = (point (3,) [m], unit direction (3,))."""
+    b = 0.5
     lost = np.zeros(ijk.shape[0], np.int64)
     for n in prange(ijk.shape[0]):
         x = float(ijk[n, 0])
         y = float(ijk[n, 1])
         z = float(ijk[n, 2])
+        # distance of the cell centre from the axis (voxel units), plus its half diagonal
+        wx = x - axis[0] / delta
+        wy = y - axis[1] / delta
+        wz = z - axis[2] / delta
+        cx = wy * axis[5] - wz * axis[4]
+        cy = wz * axis[3] - wx * axis[5]
+        cz = wx * axis[4] - wy * axis[3]
+        rho = math.sqrt(cx * cx + cy * cy + cz * cz) + 0.5 * math.sqrt(3.0)
         for k in range(rot.shape[0]):
+            a = b
+            if grow[k] > 0.0:
+                a = b + grow[k] * rho * (1.0 + 1e-12) + _GROW_SLACK
             c0 = rot[k, 0, 0] * x + rot[k, 0, 1] * y + rot[k, 0, 2] * z + tr[k, 0] / delta
             c1 = rot[k, 1, 0] * x + rot[k, 1, 1] * y + rot[k, 1, 2] * z + tr[k, 1] / delta
             c2 = rot[k, 2, 0] * x + rot[k, 2, 1] * y + rot[k, 2, 2] * z + tr[k, 2] / delta
@@ -155,7 +170,7 @@ def _kernel_mark_cells(ijk, rot, tr, delta, org, mask):
             for i in range(i0, i1 + 1):
                 for j in range(j0, j1 + 1):
                     for m in range(m0, m1 + 1):
-                        if not _boxes_meet(i - c0, j - c1, m - c2, rot, k, a):
+                        if not _boxes_meet(i - c0, j - c1, m - c2, rot, k, a, b):
                             continue
                         u = i - org[0]
                         v = j - org[1]
@@ -171,18 +186,39 @@ def _kernel_mark_cells(ijk, rot, tr, delta, org, mask):
     return lost.sum()
 
 
-def sweep_cells_outer(vox: VoxelSet, rotations, translations, *, frame=None) -> VoxelSet:
+def sweep_cells_outer(vox: VoxelSet, rotations, translations, *, frame=None, grow=None,
+                      axis=None) -> VoxelSet:  # fmt: skip
     """Every voxel (same δ) meeting ``R_k C + t_k`` for a cell C (half-open cube of side δ)
-    of ``vox`` and a motion k: holds every moved point of every cell (guaranteed outer set)."""
+    of ``vox`` and a motion k: holds every moved point of every cell (guaranteed outer set).
+
+    ``grow`` (K,) and ``axis`` ((3,) point [m], (3,) unit direction, in the frame of
+    ``vox``): motion k stands for a range of motions R_k' = R_k·Rot(axis, ω) (plus the same
+    translation) that move no point of a cell farther than grow[k]·ρ from R_k C + t_k, ρ the
+    point's distance from the axis. The moved cell is then enlarged by grow[k]·ρ_max (its
+    half side: a cube of half side 0.5δ + e, same axes, holds the cell plus every point
+    within e of it). For rotations about the axis by ω ∈ [-w/2, w/2]: grow = 2 sin(w/4)
+    (the chord from the middle angle to an end)."""
     rot, tr = _motions(rotations, translations)
     delta = vox.delta
     if vox.is_empty:
         return VoxelSet.empty(delta, frame=frame)
+    g = np.zeros(rot.shape[0]) if grow is None else np.asarray(grow, dtype=np.float64)
+    if g.shape != (rot.shape[0],) or not np.isfinite(g).all() or (g < 0).any():
+        raise ValueError(f"grow must be (K,) finite and >= 0, got shape {g.shape}")
+    ax = np.zeros(6)
+    if axis is not None:
+        p, u = (np.asarray(v, dtype=np.float64) for v in axis)
+        if p.shape != (3,) or u.shape != (3,) or abs(np.linalg.norm(u) - 1.0) > 1e-12:
+            raise ValueError("axis must be ((3,) point [m], (3,) unit direction)")
+        ax = np.r_[p, u]
+    elif (g > 0).any():
+        raise ValueError("grow needs the axis")
     lo, hi = vox.bounds()
-    org, shape = _grid_for(lo, hi, rot, tr, delta, 2 * delta)
+    rho_max = float(np.sqrt(((np.r_[lo, hi].reshape(2, 3) - ax[:3]) ** 2).sum(1)).max())
+    org, shape = _grid_for(lo, hi, rot, tr, delta, 2 * delta + 2 * float(g.max()) * rho_max)
     mask = np.zeros(shape, np.bool_)
     ijk = np.ascontiguousarray(vox.to_indices())
-    lost = _kernel_mark_cells(ijk, rot, tr, float(delta), org, mask)
+    lost = _kernel_mark_cells(ijk, rot, tr, float(delta), org, mask, g, ax)
     if lost:
         raise RuntimeError(f"{lost} moved cells fell outside the grid (bug)")
     return VoxelSet.from_dense(mask, org, delta, frame=frame)

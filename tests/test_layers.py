@@ -336,10 +336,11 @@ def test_feasible_configurations_never_fall_outside_possible(scene, layers, name
     lay = layers[name]
     cons = layers["tripod_workspace"].meta["constraints"]
     rng = np.random.default_rng(7)
-    phis = own_phi_values(scene) if swept else None
     n_ok = 0
     while n_ok < 1_000_000:
-        q = random_configs(scene, 1_000_000, rng, phis)
+        q = random_configs(scene, 1_000_000, rng)
+        if swept:  # φ continuous over its range (the swept sets enclose every tilt)
+            q[:, 3] = rng.uniform(*scene.tripod.phi_range, len(q))
         q = q[feasible(scene, cons, q)]
         p = link_point(scene, q, np.full((len(q), 2), 7), np.zeros(len(q)), 0 if swept else 1)
         out = ~lay.possible.contains(p)
@@ -354,11 +355,13 @@ def _link_params(rng, n):
     return s
 
 
-def test_feasible_link_points_never_fall_outside_the_possible_area(scene, layers, model):
+@pytest.mark.parametrize("swept", [False, True])
+def test_feasible_link_points_never_fall_outside_the_possible_area(scene, layers, model, swept):
     """N_AREA random configurations, feasible (constraints and no tripod link intersection),
     POINTS_PER_LINK points on each of the ten link axes: none outside tripod_area's possible
-    set (frame 1)."""
-    lay = layers["tripod_area"]
+    set (frame 1), nor, with φ random over its continuous range, outside
+    tripod_area_swept's (frame 0)."""
+    lay = layers["tripod_area_swept" if swept else "tripod_area"]
     cons = layers["tripod_workspace"].meta["constraints"]
     t = scene.tripod
     rng = np.random.default_rng(17)
@@ -366,8 +369,11 @@ def test_feasible_link_points_never_fall_outside_the_possible_area(scene, layers
     n_ok = 0
     while n_ok < N_AREA:
         q = random_configs(scene, 50_000, rng)
+        if swept:
+            q[:, 3] = rng.uniform(*t.phi_range, len(q))
         q = q[feasible(scene, cons, q, model)][: N_AREA - n_ok]
-        pts = tripod_points(q, t.platform_radius, t.base_radius, t.tool_offset)[:, 0]  # (n, 8, 3)
+        pts = tripod_points(q, t.platform_radius, t.base_radius, t.tool_offset, t.base_offset_x,
+                            t.base_offset_y)[:, 1 if swept else 0]  # fmt: skip
         s = _link_params(rng, len(q) * len(links)).reshape(len(q), len(links), -1, 1)
         a, b = pts[:, links[:, 0], None], pts[:, links[:, 1], None]
         p = (a + s * (b - a)).reshape(-1, 3)

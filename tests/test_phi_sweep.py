@@ -95,3 +95,47 @@ def test_the_identity_maps_a_set_onto_itself():
     shift = np.array([[2 * DELTA, -DELTA, 0.0]])
     moved = sweep_cells_outer(vox, np.eye(3)[None], shift)
     assert moved == VoxelSet.from_indices(vox.to_indices() + [2, -1, 0], DELTA)
+
+
+def rot_y(phi):
+    c, s = np.cos(phi), np.sin(phi)
+    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10_000), st.floats(-1.5, 1.5), st.floats(1e-4, 0.3))
+def test_grown_cells_hold_every_rotation_of_the_interval(seed, a, w):
+    """Cells rotated about an axis parallel to y by every angle of [a, a + w]: with the
+    chord bound grow = 2 sin(w/4) at the middle angle, every moved point is inside (random
+    points of the cells and their corners, 200 random angles and both ends)."""
+    rng = np.random.default_rng(seed)
+    ijk = rng.integers(-30, 31, size=(6, 3))
+    vox = VoxelSet.from_indices(ijk, DELTA)
+    c = np.array([rng.normal(scale=0.1), 0.0, rng.normal(scale=0.1)])  # an axis point
+    mid = a + 0.5 * w
+    y_axis = (c, np.array([0.0, 1.0, 0.0]))
+    got = sweep_cells_outer(vox, rot_y(mid)[None], np.zeros((1, 3)), grow=[2 * np.sin(w / 4)],
+                            axis=y_axis)  # fmt: skip
+    corners = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+    offs = np.concatenate([corners * (1 - 1e-9), rng.random((50, 3)) - 0.5])
+    pts = (ijk[:, None, :] + offs[None]).reshape(-1, 3) * DELTA
+    for phi in np.r_[a, a + w, a + w * rng.random(200)]:
+        # R_mid·(Rot(φ - mid) about the axis through c): R_φ (p - c) + R_mid c
+        moved = (pts - c) @ rot_y(phi).T + rot_y(mid) @ c
+        assert got.contains(moved).all(), phi
+
+
+def test_grow_is_refused_without_an_axis_or_when_negative():
+    vox = VoxelSet.from_indices([[0, 0, 0]], DELTA)
+    with pytest.raises(ValueError, match="axis"):
+        sweep_cells_outer(vox, np.eye(3)[None], np.zeros((1, 3)), grow=[0.1])
+    with pytest.raises(ValueError, match="grow"):
+        sweep_cells_outer(vox, np.eye(3)[None], np.zeros((1, 3)), grow=[-0.1],
+                          axis=(np.zeros(3), np.array([0.0, 1.0, 0.0])))  # fmt: skip
+    # zero growth is the plain motion
+    rng = np.random.default_rng(4)
+    v = VoxelSet.from_indices(rng.integers(-5, 6, size=(30, 3)), DELTA)
+    r = rot_y(0.4)[None]
+    assert sweep_cells_outer(v, r, np.zeros((1, 3)), grow=[0.0],
+                             axis=(np.zeros(3), np.array([0.0, 1.0, 0.0]))) == \
+        sweep_cells_outer(v, r, np.zeros((1, 3)))  # fmt: skip
