@@ -213,6 +213,34 @@ def main() -> None:
         f"  ours, everything (+ link checks at nodes + technological area): {t_full:.3f} s "
         f"({ws_full.stats['nodes']} nodes)"
     )
+    # technological area: certified (interval enclosures, default) vs sampled (the paper's),
+    # and the φ sweep of the possible area: continuous (interval) vs the 2° samples
+    from coverings.layers import sweep_possible
+
+    t = time.perf_counter()
+    ws_s = tripod_workspace(scene, area_method="sampled", paving=ws_full.paving)
+    t_s = time.perf_counter() - t
+    t = time.perf_counter()
+    ws_c = tripod_workspace(scene, paving=ws_full.paving)
+    t_c = time.perf_counter() - t
+    sweeps = {}
+    for mode in ("interval", "sampled"):
+        t = time.perf_counter()
+        sw = sweep_possible(scene, ws_c.area_inner | ws_c.area_boundary, mode)
+        sweeps[mode] = (time.perf_counter() - t, sw.count)
+    for name, w, dt in (("certified", ws_c, t_c), ("sampled", ws_s, t_s)):
+        print(
+            f"  technological area, {name:<9}: {dt:.2f} s for the workspace + area "
+            f"(area {w.stats['area_s']:.2f} s): {w.area_inner.count} certain, "
+            f"{w.area_inner.count + w.area_boundary.count} possible voxels"
+        )
+    (ti, ni), (tsm, ns) = sweeps["interval"], sweeps["sampled"]
+    print(
+        f"  φ sweep of the certified possible area: continuous {ti:.2f} s ({ni} voxels), "
+        f"sampled at {math.degrees(scene.covering.phi_step):g}° {tsm:.2f} s ({ns} voxels); "
+        f"certified area + continuous sweep {t_c + ti:.2f} s, ratio to the sampled pair "
+        f"{(t_c + ti) / (t_s + tsm):.2f}"
+    )
     if args.no_codac:
         return
     rng = np.random.default_rng(0)

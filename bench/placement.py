@@ -95,6 +95,33 @@ def main() -> None:
         f"placement map: {n} placements in {dt:.2f} s = {n / dt:.0f} placements/s "
         f"({dt / n * 1e3:.2f} ms each)"
     )
+    # certified verdicts (coverings.placement_proof) beside condition (56)
+    from coverings.placement_proof import prover_for
+
+    layers_all, _ = load_layers(scene, names=["tripod_area", "serial_area"])
+    t0 = time.perf_counter()
+    prover = prover_for(scene, layers_all)
+    t_idx = time.perf_counter() - t0
+    print(f"certified prover: index + witness tables {t_idx:.2f} s (once)")
+    for p in cases:
+        c = p.config
+        prover.lower_bound(c.x_s, c.y_s, c.lam)
+        times = []
+        for _ in range(args.repeat):
+            t = time.perf_counter()
+            lb = prover.lower_bound(c.x_s, c.y_s, c.lam)[0]
+            times.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        proof = prover.prove(c.x_s, c.y_s, c.lam)
+        t_proof = time.perf_counter() - t
+        ratio = statistics.median(times) / statistics.median(
+            [pc.check(c.x_s, c.y_s, c.lam).seconds for _ in range(args.repeat)]
+        )
+        print(
+            f"{p.name:<42} bound {lb / MM:6.1f} mm  {proof.verdict:<16} bound "
+            f"{statistics.median(times) * 1e3:.2f} ms (x{ratio:.1f} condition 56), "
+            f"verdict with witness search {t_proof * 1e3:.0f} ms"
+        )
 
 
 if __name__ == "__main__":

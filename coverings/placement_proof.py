@@ -138,7 +138,8 @@ class PlacementProver:
 
     def __init__(self, scene: Scene, tripod_area: VoxelSet, serial_area: VoxelSet, *,
                  phi: float | None, seed: int = 0, n_tripod: int = 20_000,
-                 n_serial: int = 20_000, margin: float = 0.1):  # fmt: skip
+                 n_serial: int = 20_000, margin: float = 0.1, tripod_offset=None,
+                 serial_offset=None):  # fmt: skip
         from kinematics.tripod import frame1_transform
 
         if tripod_area.delta != serial_area.delta:
@@ -155,11 +156,14 @@ class PlacementProver:
             self.rot_t, self.t_t = frame1_transform(phi, tp.base_offset_x, tp.base_offset_y)
         # only surface voxels can be nearest to a square outside the set (the set's boundary
         # is made of their faces); a square inside it has its centre in a voxel (EDT = 0)
+        # (offsets: the areas' lattices, voxel centres at offset + index·δ)
+        self.off_t = np.zeros(3) if tripod_offset is None else np.asarray(tripod_offset, float)
+        off_s = (0.0, 0.0) if serial_offset is None else serial_offset
         self.index = index_area(tripod_area, margin)
-        self.centres_t = surface_indices(tripod_area) * self.delta
+        self.centres_t = surface_indices(tripod_area) * self.delta + self.off_t
         self.tree_t = cKDTree(self.centres_t)
         sp = serial_area.to_points()
-        self.centres_s = np.c_[sp[:, 0], np.zeros(len(sp)), sp[:, 2]]  # the plane y = 0
+        self.centres_s = np.c_[sp[:, 0] + off_s[0], np.zeros(len(sp)), sp[:, 2] + off_s[1]]
         self.radii = 0.5 * (tp.link_diameter + scene.serial.link_diameter)
         self._rho = math.sqrt(3.0) / 2 * self.delta + math.sqrt(2.0) / 2 * self.delta
         self._rng = np.random.default_rng(seed)
@@ -180,14 +184,14 @@ class PlacementProver:
         # centre distances to the set from the distance transform at each centre's voxel
         # (the centre is within √3δ/2 of it): bounds that pick the candidates
         idx = self.index
-        ijk = np.floor(cs / self.delta + 0.5).astype(np.int64) - idx.origin
+        ijk = np.floor((cs - self.off_t) / self.delta + 0.5).astype(np.int64) - idx.origin
         inside = ((ijk >= 0) & (ijk < np.array(idx.edt.shape))).all(1)
         e = np.full(len(cs), np.inf)
         e[inside] = np.sqrt(idx.edt[tuple(ijk[inside].T)].astype(np.float64)) * self.delta
         hit = np.flatnonzero(e == 0.0)
         if len(hit):  # a serial pixel's centre lies in a tripod voxel: the areas meet
             c = cs[hit[0]]
-            v = np.floor(c / self.delta + 0.5) * self.delta
+            v = np.floor((c - self.off_t) / self.delta + 0.5) * self.delta + self.off_t
             return 0.0, np.array([self.rot_t @ v + self.t_t, self.rot_t @ c + self.t_t]), 0
         half = math.sqrt(3.0) / 2 * self.delta * (1 + 1e-9)
         if inside.any():

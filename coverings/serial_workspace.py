@@ -68,9 +68,17 @@ def _mark2_box(mask, org, delta, x, z):
             mask[i, 0, k] = 1
 
 
+@njit(cache=True)
+def _shifted(f, ox, oz):
+    """The four planar points f minus (ox, oz) (floats or Intervals, outward rounded)."""
+    return ((f[0][0] - ox, f[0][1] - oz), (f[1][0] - ox, f[1][1] - oz),
+            (f[2][0] - ox, f[2][1] - oz), (f[3][0] - ox, f[3][1] - oz))  # fmt: skip
+
+
 @njit(cache=True, parallel=True)
-def _serial_kernel(lo, n, step, s, spacing, delta, ws_in, ws_poss, ar_in, ar_poss, org):
-    """Nodes lo + i·step (i < n per axis) and the cells between them (parallel over θ1)."""
+def _serial_kernel(lo, n, step, s, spacing, delta, ws_in, ws_poss, ar_in, ar_poss, org, ox, oz):
+    """Nodes lo + i·step (i < n per axis) and the cells between them (parallel over θ1);
+    (ox, oz) [m]: a shifted lattice (pixel centres at offset + index·δ)."""
     inv_d = 1.0 / delta
     for a in prange(n[0]):
         t1 = lo[0] + a * step[0]
@@ -81,6 +89,8 @@ def _serial_kernel(lo, n, step, s, spacing, delta, ws_in, ws_poss, ar_in, ar_pos
             for c in range(n[2]):
                 t3 = lo[2] + c * step[2]
                 f = planar_points(t1, t2, t3, s[0], s[1], s[2])
+                if ox != 0.0 or oz != 0.0:
+                    f = _shifted(f, ox, oz)
                 _mark2(ws_in, org, inv_d, f[3][0], f[3][1])
                 if b == 0 and c == 0:
                     _mark2_seg(ar_in, org, inv_d, f[0], f[1], spacing)
@@ -90,6 +100,8 @@ def _serial_kernel(lo, n, step, s, spacing, delta, ws_in, ws_poss, ar_in, ar_pos
                 # enclosures over the cell [node, next node]
                 i3 = Interval(t3, lo[2] + min(c + 1, n[2] - 1) * step[2])
                 g = planar_points(i1, i2, i3, s[0], s[1], s[2])
+                if ox != 0.0 or oz != 0.0:
+                    g = _shifted(g, ox, oz)
                 _mark2_box(ws_poss, org, delta, g[3][0], g[3][1])
                 # a link's points over the cell lie in the convex hull of its two end
                 # enclosures (each point is a convex combination of the ends)
@@ -141,8 +153,11 @@ class SerialWorkspace:
         }
 
 
-def serial_workspace(scene: Scene, *, oversample: float = 1.0) -> SerialWorkspace:
-    """Workspace and technological area of the scene's serial arm (planar, SI)."""
+def serial_workspace(scene: Scene, *, oversample: float = 1.0,
+                     offset: tuple[float, float] = (0.0, 0.0)) -> SerialWorkspace:  # fmt: skip
+    """Workspace and technological area of the scene's serial arm (planar, SI); ``offset``
+    (x, z) [m]: a shifted lattice (pixel centres at offset + index·δ, the sets' indices are
+    on it)."""
     t0 = time.perf_counter()
     ss = scene.serial
     delta = scene.covering.delta
@@ -161,7 +176,7 @@ def serial_workspace(scene: Scene, *, oversample: float = 1.0) -> SerialWorkspac
     s = np.array(ss.link_lengths, dtype=np.float64)
     _serial_kernel(
         lo, n, step, s, delta / 2, delta, grids[0].mask, grids[1].mask, grids[2].mask,
-        grids[3].mask, grids[0].origin,
+        grids[3].mask, grids[0].origin, float(offset[0]), float(offset[1]),
     )  # fmt: skip
     ws_in, ws_poss, ar_in, ar_poss = (g.voxels(frame="serial") for g in grids)
     ws_poss = ws_poss | ws_in

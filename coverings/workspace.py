@@ -330,15 +330,16 @@ _HULL_STEP = 0.5  # slab length along a link, in voxels
 
 
 @njit(cache=True, inline="always")
-def _mark_box(mask, org, delta, lo0, lo1, lo2, hi0, hi1, hi2):
-    """Mark every voxel meeting the box [lo, hi] (bounds moved out by AREA_SLACK); returns
-    the number of voxels that fell off the grid."""
-    i0 = np.int64(math.floor((lo0 - AREA_SLACK) / delta + 0.5)) - org[0]
-    i1 = np.int64(math.floor((hi0 + AREA_SLACK) / delta + 0.5)) - org[0]
-    j0 = np.int64(math.floor((lo1 - AREA_SLACK) / delta + 0.5)) - org[1]
-    j1 = np.int64(math.floor((hi1 + AREA_SLACK) / delta + 0.5)) - org[1]
-    k0 = np.int64(math.floor((lo2 - AREA_SLACK) / delta + 0.5)) - org[2]
-    k1 = np.int64(math.floor((hi2 + AREA_SLACK) / delta + 0.5)) - org[2]
+def _mark_box(mask, org, lat, lo0, lo1, lo2, hi0, hi1, hi2):
+    """Mark every voxel meeting the box [lo, hi] (bounds moved out by AREA_SLACK) on the
+    lattice lat = (δ, offset x, y, z) [m] (voxel centres at offset + index·δ); returns the
+    number of voxels that fell off the grid."""
+    i0 = np.int64(math.floor((lo0 - lat[1] - AREA_SLACK) / lat[0] + 0.5)) - org[0]
+    i1 = np.int64(math.floor((hi0 - lat[1] + AREA_SLACK) / lat[0] + 0.5)) - org[0]
+    j0 = np.int64(math.floor((lo1 - lat[2] - AREA_SLACK) / lat[0] + 0.5)) - org[1]
+    j1 = np.int64(math.floor((hi1 - lat[2] + AREA_SLACK) / lat[0] + 0.5)) - org[1]
+    k0 = np.int64(math.floor((lo2 - lat[3] - AREA_SLACK) / lat[0] + 0.5)) - org[2]
+    k1 = np.int64(math.floor((hi2 - lat[3] + AREA_SLACK) / lat[0] + 0.5)) - org[2]
     lost = 0
     if i0 < 0 or j0 < 0 or k0 < 0:
         lost += 1
@@ -352,13 +353,13 @@ def _mark_box(mask, org, delta, lo0, lo1, lo2, hi0, hi1, hi2):
 
 
 @njit(cache=True, inline="always")
-def _mark_hull(mask, org, delta, plo, phi, qlo, qhi):
+def _mark_hull(mask, org, lat, plo, phi, qlo, qhi):
     """Mark every voxel meeting the convex hull of the boxes [plo, phi] and [qlo, qhi]
     (3-tuples [m]) by t-slabs of ≤ _HULL_STEP·δ; returns the voxels that fell off the grid."""
     d = 0.0
     for k in range(3):
         d = max(d, abs(qlo[k] - plo[k]), abs(qhi[k] - phi[k]))
-    n = max(1, np.int64(math.ceil(d / (_HULL_STEP * delta))))
+    n = max(1, np.int64(math.ceil(d / (_HULL_STEP * lat[0]))))
     lost = 0
     for s in range(n):
         t0 = s / n
@@ -375,7 +376,7 @@ def _mark_hull(mask, org, delta, plo, phi, qlo, qhi):
         v1 = (1.0 - t1) * phi[1] + t1 * qhi[1]
         w0 = (1.0 - t0) * phi[2] + t0 * qhi[2]
         w1 = (1.0 - t1) * phi[2] + t1 * qhi[2]
-        lost += _mark_box(mask, org, delta, min(a0, a1), min(b0, b1), min(c0, c1),
+        lost += _mark_box(mask, org, lat, min(a0, a1), min(b0, b1), min(c0, c1),
                           max(u0, u1), max(v0, v1), max(w0, w1))  # fmt: skip
     return lost
 
@@ -402,7 +403,7 @@ def _touches_turntable(e, tt):
 
 
 @njit(cache=True)
-def _mark_cell(z, sp, cp, st, ct, r, h, delta, mask, org, emask, e_org, de, tt):
+def _mark_cell(z, sp, cp, st, ct, r, h, lat, mask, org, emask, e_org, de, tt):
     """One lattice cell of :func:`_mark_area_enclosures` (Interval z and sines / cosines);
     nothing is marked when the cell is proven to collide with the turntable (``tt``)."""
     q0 = leg_plane(z, sp, cp, st, ct, r, 0)
@@ -422,10 +423,10 @@ def _mark_cell(z, sp, cp, st, ct, r, h, delta, mask, org, emask, e_org, de, tt):
     l2, h2 = _ibox(e2)
     lo_, ho_ = _ibox(o)
     lt, ht = _ibox(op)
-    n_lost = _mark_hull(mask, org, delta, l0, h0, l1, h1)
-    n_lost += _mark_hull(mask, org, delta, l1, h1, l2, h2)
-    n_lost += _mark_hull(mask, org, delta, l2, h2, l0, h0)
-    n_lost += _mark_hull(mask, org, delta, lo_, ho_, lt, ht)
+    n_lost = _mark_hull(mask, org, lat, l0, h0, l1, h1)
+    n_lost += _mark_hull(mask, org, lat, l1, h1, l2, h2)
+    n_lost += _mark_hull(mask, org, lat, l2, h2, l0, h0)
+    n_lost += _mark_hull(mask, org, lat, lo_, ho_, lt, ht)
     for i in range(3):
         q = q0 if i == 0 else (q1 if i == 1 else q2)
         a0 = np.int64(math.floor((lower(q[0]) - AREA_SLACK) / de + 0.5))
@@ -445,7 +446,7 @@ def _mark_cell(z, sp, cp, st, ct, r, h, delta, mask, org, emask, e_org, de, tt):
 
 
 @njit(cache=True, parallel=True)
-def _mark_area_enclosures(lo, hi, step, r, h, delta, mask, org, emask, e_org, de, tt):
+def _mark_area_enclosures(lo, hi, step, r, h, lat, mask, org, emask, e_org, de, tt):
     """For every lattice cell of the boxes: the hulls of the platform edges and the tool
     axis into mask, the in-plane enclosure (ρ_i, z_Ei) of each E_i into emask[i] (cells of
     side de); returns the voxels and in-plane cells that fell off their grids."""
@@ -471,13 +472,13 @@ def _mark_area_enclosures(lo, hi, step, r, h, delta, mask, org, emask, e_org, de
                     z0 = lo[b, 0] + e * wz
                     z = Interval(z0, hi[b, 0] if e == nz - 1 else lo[b, 0] + (e + 1) * wz)
                     lost[b] += _mark_cell(
-                        z, sp, cp, st, ct, r, h, delta, mask, org, emask, e_org, de, tt
+                        z, sp, cp, st, ct, r, h, lat, mask, org, emask, e_org, de, tt
                     )
     return lost.sum()
 
 
 @njit(cache=True, parallel=True)
-def _mark_leg_hulls(emask, e_org, de, R, delta, mask, org):
+def _mark_leg_hulls(emask, e_org, de, R, lat, mask, org):
     """Every voxel meeting the hull of D_i and an in-plane cell of emask[i] (the closed cell
     [ρ ± de/2] × [z ± de/2] of leg i's plane); returns the voxels that fell off the grid."""
     lost = np.zeros(emask.shape[1], np.int64)
@@ -496,13 +497,13 @@ def _mark_leg_hulls(emask, e_org, de, R, delta, mask, org):
                 if emask[i, a, c]:
                     z0 = (c + e_org[1] - 0.5) * de
                     z1 = (c + e_org[1] + 0.5) * de
-                    lost[a] += _mark_hull(mask, org, delta, d, d, (x0, y0, z0), (x1, y1, z1))
+                    lost[a] += _mark_hull(mask, org, lat, d, d, (x0, y0, z0), (x1, y1, z1))
     return lost.sum()
 
 
 def certified_area(lo: np.ndarray, hi: np.ndarray, step: np.ndarray, r: float, R: float,
                    h: float, delta: float, g_lo: np.ndarray, g_hi: np.ndarray,
-                   turntable=None) -> VoxelSet:  # fmt: skip
+                   turntable=None, offset=None) -> VoxelSet:  # fmt: skip
     """Voxels (frame 1) meeting the interval enclosure of every tripod link axis (legs,
     platform edges, tool axis OO', base edges) over every lattice cell (steps ``step``) of
     the boxes [lo, hi] (n, 3) in (z, ψ, θ): a guaranteed outer set of every link point of
@@ -510,7 +511,8 @@ def certified_area(lo: np.ndarray, hi: np.ndarray, step: np.ndarray, r: float, R
     enclosure leaves it). ``turntable`` = (lo (3,), hi (3,), link radius) [m] leaves out
     the cells where interval arithmetic proves a platform joint E_i within the link radius
     of the turntable box (every configuration there has a platform edge touching it: a
-    link intersection, as :mod:`kinematics.interference` counts it)."""
+    link intersection, as :mod:`kinematics.interference` counts it). ``offset`` (3,) [m]:
+    a shifted lattice, voxel centres at offset + index·δ (the result's indices are on it)."""
     g = Grid.around(g_lo, g_hi, delta)
     de = delta / 2
     e_lo = np.floor(np.array([-(R + 2 * r), g_lo[2]]) / de).astype(np.int64) - 2
@@ -520,15 +522,44 @@ def certified_area(lo: np.ndarray, hi: np.ndarray, step: np.ndarray, r: float, R
     if turntable is not None:
         t_lo, t_hi, rad = turntable
         tt = (*(float(v) for v in t_lo), *(float(v) for v in t_hi), float(rad))
+    off = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
+    lat = (float(delta), float(off[0]), float(off[1]), float(off[2]))
     lost = _mark_area_enclosures(np.ascontiguousarray(lo), np.ascontiguousarray(hi), step, r,
-                                 h, delta, g.mask, g.origin, emask, e_lo, de, tt)  # fmt: skip
-    lost += _mark_leg_hulls(emask, e_lo, de, R, delta, g.mask, g.origin)
+                                 h, lat, g.mask, g.origin, emask, e_lo, de, tt)  # fmt: skip
+    lost += _mark_leg_hulls(emask, e_lo, de, R, lat, g.mask, g.origin)
     for i in range(3):  # base edges (static, part of the robot)
         p, q = _base(R, i), _base(R, (i + 1) % 3)
-        lost += _mark_hull(g.mask, g.origin, delta, p, p, q, q)
+        lost += _mark_hull(g.mask, g.origin, lat, p, p, q, q)
     if lost:
         raise RuntimeError(f"{lost} link enclosures left the area grid (bug)")
     return g.voxels()
+
+
+def certified_tripod_area(scene: Scene, paving: Paving, *, link_model: CellModel | None = None,
+                          turntable: bool = True, offset=None) -> VoxelSet:  # fmt: skip
+    """The certified possible technological area (frame 1) of the scene's tripod over the
+    inner and boundary boxes of ``paving`` (:func:`certified_area`); with ``turntable``,
+    cells proven to put a platform joint on the turntable are left out when the link model
+    (default: ``CellModel.from_scene(scene, pairs="tripod")``) checks the platform edges
+    against it. ``offset`` (3,) [m]: a shifted lattice."""
+    tp = scene.tripod
+    delta = scene.covering.delta
+    r, R, h = tp.platform_radius, tp.base_radius, tp.tool_offset
+    lo0, hi0, _ = covering_box(scene)
+    a_ext = max(R, r + h) + 10 * delta
+    a_lo = np.array([-a_ext, -a_ext, min(0.0, lo0[0] - r) - 10 * delta])
+    a_hi = np.array([a_ext, a_ext, hi0[0] + r + h + 10 * delta])
+    tt = None
+    if turntable:
+        model = link_model or CellModel.from_scene(scene, pairs="tripod")
+        edges = ("platform12", "platform23", "platform31")
+        if all(f"{e}–turntable" in model.pair_names() for e in edges):
+            t_lo, t_hi = scene.turntable.box_frame1()
+            tt = (t_lo, t_hi, min(float(model.radii[model.body_names.index(e)]) for e in edges))
+    all_lo = np.concatenate([paving.inner_lo, paving.boundary_lo])
+    all_hi = np.concatenate([paving.inner_hi, paving.boundary_hi])
+    return certified_area(all_lo, all_hi, node_steps(scene) * AREA_CELL_STEPS, r, R, h, delta,
+                          a_lo, a_hi, tt, offset)  # fmt: skip
 
 
 # ------------------------------------------------------------------------ proven points
@@ -862,16 +893,10 @@ def tripod_workspace(
         if area_method == "certified":
             # possible: interval enclosures of every link over every lattice cell of every
             # inner and boundary box (a guaranteed outer set); certain: proven points only
-            pad = 8 * delta
-            model = link_model or CellModel.from_scene(scene, pairs="tripod")
-            tt = None  # cells proven to hit the turntable: only if the model checks it
-            edges = ("platform12", "platform23", "platform31")
-            if check_links and all(f"{e}–turntable" in model.pair_names() for e in edges):
-                t_lo, t_hi = scene.turntable.box_frame1()
-                rad = min(float(model.radii[model.body_names.index(e)]) for e in edges)
-                tt = (t_lo, t_hi, rad)
-            possible_area = certified_area(all_lo, all_hi, step * AREA_CELL_STEPS, r, R, h,
-                                           delta, a_lo - pad, a_hi + pad, tt)  # fmt: skip
+            possible_area = certified_tripod_area(
+                scene, paving, link_model=link_model if check_links else None,
+                turntable=check_links,
+            )  # fmt: skip
         elif area_method == "sampled":
             # the paper's definition: every link sample of every intersection-free node
             # (legs joined to the in-plane E cells)

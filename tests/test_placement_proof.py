@@ -17,6 +17,7 @@ from coverings.placement_proof import (
     PROOF_VERDICTS,
     PROVEN_INTERSECT,
     PROVEN_SAFE,
+    PlacementProver,
     cube_square_distances,
     prover_for,
 )
@@ -152,3 +153,39 @@ def test_random_placements_never_contradict(scene, prover):
             assert (d > proof.radii).all()
         if proof.verdict == PROVEN_INTERSECT:
             assert proof.witness["axis_distance_mm"] * MM <= proof.radii
+
+
+@pytest.mark.slow
+def test_proven_verdicts_do_not_depend_on_the_lattice(scene):
+    """Both areas recomputed on lattices shifted by random fractions of δ (8 shifts, the first
+    the shipped one): over the three Fig. 13 placements and 24 random ones, no placement is
+    proven safe on one lattice and proven to intersect on another, and every bound stays
+    below the axis distances of sampled feasible configurations."""
+    from coverings.serial_workspace import serial_workspace
+    from coverings.workspace import certified_tripod_area, tripod_workspace
+
+    rng = np.random.default_rng(23)
+    delta = scene.covering.delta
+    paving = tripod_workspace(scene, area=False, check_links=False).paving
+    placements = list(FIG13.values()) + [
+        (rng.uniform(-0.5, 0.0), rng.uniform(-0.5, 0.0), rng.uniform(0, 2 * math.pi))
+        for _ in range(24)
+    ]
+    q7 = _own_feasible_pairs(scene, 3_000, rng, scene.pose.phi)
+    d_min = [_axis_distances(scene, q7, pl).min() for pl in placements]
+    seen: list[set] = [set() for _ in placements]
+    for k in range(8):
+        off_t = np.zeros(3) if k == 0 else rng.random(3) * delta
+        off_s = (0.0, 0.0) if k == 0 else tuple(rng.random(2) * delta)
+        tri = certified_tripod_area(scene, paving, offset=off_t)
+        sw = serial_workspace(scene, offset=off_s)
+        pr = PlacementProver(scene, tri, sw.area_inner | sw.area_boundary, phi=scene.pose.phi,
+                             n_tripod=2000, n_serial=2000, seed=k, tripod_offset=off_t,
+                             serial_offset=off_s)  # fmt: skip
+        for i, pl in enumerate(placements):
+            proof = pr.prove(*pl)
+            assert proof.lower_bound <= d_min[i]
+            seen[i].add(proof.verdict)
+    for i, v in enumerate(seen):
+        assert not {PROVEN_SAFE, PROVEN_INTERSECT} <= v, (placements[i], v)
+    assert any(PROVEN_SAFE in v for v in seen) and any(PROVEN_INTERSECT in v for v in seen)
