@@ -69,8 +69,9 @@ def sweep_certain(scene: Scene, points: np.ndarray, delta: float | None = None) 
 
 
 #: Largest move [voxels] of a point of the swept set between the middle and an end of a
-#: φ sub-interval of the continuous sweep (sets the number of sub-intervals)
-PHI_CHORD_VOXELS = 0.25
+#: φ sub-interval of the continuous sweep (sets the number of sub-intervals; 0.5: 236
+#: sub-intervals for the paper's area, 0.5 % more voxels than 0.25 in 60 % of the time)
+PHI_CHORD_VOXELS = 0.5
 
 
 def phi_intervals(scene: Scene, reach: float, delta: float | None = None) -> np.ndarray:

@@ -93,10 +93,13 @@ def test_technological_area_contains_link_points(scene, ws):
     p = np.concatenate([(pts[:, a, None] * (1 - s) + pts[:, b, None] * s).reshape(-1, 3)
                         for a, b in segs])  # fmt: skip
     area = ws.area_inner | ws.area_boundary
-    inside = area.contains(p)
-    assert inside.mean() > 0.99
-    near = area.dilated(scene.covering.delta * 1.8).contains(p)
-    assert near.all()
+    assert area.contains(p).all()  # the certified possible area holds every link point
+    # the paper's sampled area (link points of the lattice nodes) nearly does
+    sampled = tripod_workspace(scene, area_method="sampled", paving=ws.paving)
+    s_area = sampled.area_inner | sampled.area_boundary
+    assert s_area.contains(p).mean() > 0.99
+    assert s_area.dilated(scene.covering.delta * 1.8).contains(p).all()
+    assert sampled.area_inner == ws.area_inner and (ws.area_inner - area).is_empty
     # the base triangle is part of the area
     D = pts[0, :3]
     assert area.contains(D).all()
