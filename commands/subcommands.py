@@ -236,6 +236,14 @@ def _placement(sub: argparse._SubParsersAction) -> None:
         default="paper",
         help="margin k·δ of eq. (56): paper √2 (default) or cube √3",
     )
+    p.add_argument(
+        "--criterion",
+        choices=("certified", "paper"),
+        default=None,
+        help="certified: proven_safe / proven_intersect / undecided with evidence (default for "
+        "placements); paper: condition (56) on the voxel sets, safe / possible / intersect "
+        "(default for --map, the only criterion of the map so far)",
+    )
     p.add_argument("--layers", default=None, help="directory of covering layers")
     p.add_argument("--out", default="out", help="directory for the map files (default ./out)")
     p.add_argument("--json", action="store_true")
@@ -256,6 +264,7 @@ def _placement(sub: argparse._SubParsersAction) -> None:
             render_map_png,
             save_map,
         )
+        from coverings.placement_proof import prover_for
         from coverings.store import load_layers
         from kinematics.params import DEG, MM, ConfigError
 
@@ -269,6 +278,11 @@ def _placement(sub: argparse._SubParsersAction) -> None:
             raise ConfigError("cannot use the layers: " + "; ".join(bad.values())
                               + " — run `multirobot covering` first")  # fmt: skip
         which = "certain" if args.certain else "possible"
+        criterion = args.criterion or ("paper" if args.map else "certified")
+        if criterion == "certified" and (args.map or args.certain):
+            raise ConfigError("--criterion certified: proofs use the possible areas of "
+                              "single placements; the map and --certain take --criterion "
+                              "paper")  # fmt: skip
         tri, ser = placement_areas(scene, layers, swept=args.swept, which=which)
         checker = PlacementChecker(scene, tri, ser, diagonal=args.diagonal)
         out: dict = {"scene": scene.name, "tripod_area": "swept" if args.swept else
@@ -334,15 +348,25 @@ def _placement(sub: argparse._SubParsersAction) -> None:
                     exp = next(p.expect for p in scene.poses if p.name == nm)
                     cases.append((nm, c.x_s, c.y_s, c.lam, exp))
             out["placements"] = []
+            out["criterion"] = criterion
+            prover = prover_for(scene, layers, swept=args.swept) if criterion == "certified" \
+                else None  # fmt: skip
             for nm, x, y, lam, exp in cases:
                 r = checker.check(x, y, lam)
-                verdicts.append(r.verdict)
-                out["placements"].append({
-                    "name": nm, "x_mm": x / MM, "y_mm": y / MM, "lambda_deg": lam / DEG,
-                    "distance_mm": r.distance / MM, "verdict": r.verdict,
-                    "expected": exp or None, "ms": r.seconds * 1e3,
-                    "closest_voxels_mm": (r.closest / MM).round(3).tolist(),
-                })  # fmt: skip
+                paper = {"distance_mm": r.distance / MM, "verdict": r.verdict,
+                         "ms": r.seconds * 1e3,
+                         "closest_voxels_mm": (r.closest / MM).round(3).tolist()}  # fmt: skip
+                entry = {"name": nm, "x_mm": x / MM, "y_mm": y / MM, "lambda_deg": lam / DEG,
+                         "expected": exp or None}  # fmt: skip
+                if prover is None:
+                    verdicts.append(r.verdict == "safe")
+                    entry.update(paper)
+                else:
+                    proof = prover.prove(x, y, lam).as_dict()
+                    verdicts.append(proof["verdict"] == "proven_safe")
+                    entry.update(verdict=proof["verdict"], ms=proof["seconds"] * 1e3,
+                                 evidence=proof, paper=paper)  # fmt: skip
+                out["placements"].append(entry)
                 if scene.obstacles:
                     sv = checker.serial_voxels(x, y, lam)
                     out["placements"][-1]["serial_obstacles"] = [
@@ -361,10 +385,14 @@ def _placement(sub: argparse._SubParsersAction) -> None:
                      f"threshold D_link + k·δ = {out['threshold_mm']:.2f} mm"]  # fmt: skip
             for c in out.get("placements", []):
                 exp = f"  (paper: {c['expected']})" if c["expected"] else ""
-                lines.append(
-                    f"  {c['name']:<40} x={c['x_mm']:g} y={c['y_mm']:g} λ={c['lambda_deg']:g}: "
-                    f"Δ = {c['distance_mm']:.1f} mm -> {c['verdict']}{exp} [{c['ms']:.1f} ms]"
-                )
+                head = f"  {c['name']:<40} x={c['x_mm']:g} y={c['y_mm']:g} λ={c['lambda_deg']:g}: "
+                if "evidence" in c:
+                    lines.append(head + f"{_proof_text(c['evidence'])}; condition (56): Δ = "
+                                 f"{c['paper']['distance_mm']:.1f} mm -> {c['paper']['verdict']}"
+                                 f"{exp} [{c['ms']:.1f} ms]")  # fmt: skip
+                else:
+                    lines.append(head + f"Δ = {c['distance_mm']:.1f} mm -> {c['verdict']}{exp} "
+                                 f"[{c['ms']:.1f} ms]")  # fmt: skip
             if "map" in out:
                 m = out["map"]
                 lines.append(f"  map: {m['placements']} placements — safe {m['safe']}, possible "
@@ -373,9 +401,21 @@ def _placement(sub: argparse._SubParsersAction) -> None:
             for o in out.get("tripod_obstacles", []):
                 lines.append(f"  tripod area to {o['obstacle']}: {o['distance_mm']:.1f} mm")
             print("\n".join(lines))  # noqa: T201
-        return 0 if all(v == "safe" for v in verdicts) else 1
+        return 0 if all(verdicts) else 1
 
     p.set_defaults(func=run)
+
+
+def _proof_text(ev: dict) -> str:
+    """One line for a certified verdict and its evidence (``PlacementProof.as_dict()``)."""
+    bound = f"lower bound {ev['lower_bound_mm']:.1f} mm vs radii {ev['radii_sum_mm']:.1f} mm"
+    if ev["verdict"] == "proven_safe":
+        return f"proven_safe ({bound})"
+    if ev["verdict"] == "proven_intersect":
+        w = ev["witness"] or {}
+        links = " and ".join(str(n) for n in w.get("links", ())) or "links"
+        return f"proven_intersect (witness: {links} intersect; {bound})"
+    return f"undecided (gap {ev['gap_mm']:.1f} mm; {bound}; {ev.get('refine', '')})"
 
 
 REGISTRARS = [_view, _covering, _placement, _reproduce, _trajectory]

@@ -4,6 +4,7 @@ with the kinematics functions."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -189,3 +190,37 @@ def test_proven_verdicts_do_not_depend_on_the_lattice(scene):
     for i, v in enumerate(seen):
         assert not {PROVEN_SAFE, PROVEN_INTERSECT} <= v, (placements[i], v)
     assert any(PROVEN_SAFE in v for v in seen) and any(PROVEN_INTERSECT in v for v in seen)
+
+
+def _placement_json(capsys, *argv: str) -> tuple[int, dict]:
+    from commands.cli import main
+
+    rc = main(["placement", "--json", "--quiet", *argv])
+    return rc, json.loads(capsys.readouterr().out)
+
+
+def test_cli_reports_certified_verdicts_with_evidence(capsys):
+    rc, out = _placement_json(capsys)
+    assert rc == 1 and out["criterion"] == "certified"  # 13b, 13c are not proven safe
+    got = {p["expected"]: p for p in out["placements"]}
+    assert got["safe"]["verdict"] == "proven_safe"
+    ev = got["safe"]["evidence"]
+    assert ev["lower_bound_mm"] > ev["radii_sum_mm"] and ev["witness"] is None
+    for exp in ("possible", "intersect"):
+        assert got[exp]["verdict"] == "proven_intersect"
+        assert got[exp]["evidence"]["witness"] is not None
+        assert got[exp]["evidence"]["lower_bound_mm"] <= got[exp]["evidence"]["radii_sum_mm"]
+    # condition (56) rides along, and is what --criterion paper reports
+    assert [p["paper"]["verdict"] for p in out["placements"]] == ["safe", "possible", "intersect"]
+    rc, paper = _placement_json(capsys, "--criterion", "paper")
+    assert rc == 1 and [p["verdict"] for p in paper["placements"]] == [
+        "safe", "possible", "intersect"]  # fmt: skip
+    rc, one = _placement_json(capsys, "--pose", "Fig. 13a placement: areas safe")
+    assert rc == 0 and one["placements"][0]["verdict"] == "proven_safe"
+
+
+def test_cli_certified_map_is_refused(capsys):
+    from commands.cli import main
+
+    assert main(["placement", "--map", "--criterion", "certified", "--quiet"]) == 2
+    assert "--criterion paper" in capsys.readouterr().err
