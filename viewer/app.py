@@ -36,12 +36,19 @@ def once_summary(view: CellView, note: str = "") -> str:
 def run_from_args(args, port: int | None = None) -> int:
     """Entry point of ``multirobot view`` (args: scene, host, port, layers, pose, once,
     range_check); ``port``: the one :func:`commands.subcommands.server_port` checked."""
+    from kinematics.scene_file import load_cell
+
     from .ports import moved_note
 
     pose = getattr(args, "pose", None)
+    cf = load_cell(args.scene, range_check=getattr(args, "range_check", True))
+    if cf.scene is None:  # not the paper's cell: the viewer of any cell
+        from .any_cell_app import run_any_cell
+
+        return run_any_cell(cf, args, port)
     try:
         view = CellView(
-            args.scene,
+            cf.scene,
             host=args.host,
             port=args.port if port is None else port,
             pose=pose,
