@@ -99,7 +99,10 @@ class AnyCellGui:
         name = event.target.value
         if name == SCENE_POSE:
             self.view.reset()
-        elif name != CUSTOM:
+        elif name == CUSTOM:  # not a pose to go to: the dropdown names the sliders' pose
+            if self.view.last is not None:
+                self.show(self.view.last)
+        else:
             self.view.set_named_pose(name)
 
     def slider_q(self, q: np.ndarray) -> np.ndarray:
