@@ -279,8 +279,8 @@ class AnyCellView:
         if urdf_meshes:
             self._add_urdf_meshes()
         centre = 0.5 * (lo + np.max(segs.reshape(-1, 3), axis=0))
-        size = float(np.max(np.ptp(segs.reshape(-1, 3), axis=0))) + 0.5
-        self.server.initial_camera.position = tuple(centre + size * np.array([-0.9, -1.2, 0.7]))
+        size = float(np.max(np.ptp(segs.reshape(-1, 3), axis=0))) + 0.3
+        self.server.initial_camera.position = tuple(centre + size * np.array([-0.6, -0.8, 0.5]))
         self.server.initial_camera.look_at = tuple(centre)
 
     def _add_urdf_meshes(self) -> None:
