@@ -28,7 +28,7 @@ import numpy as np
 import viser
 
 from kinematics.cell import Cell
-from kinematics.params import DEG, MM, ConfigError
+from kinematics.params import DEG, MM
 from kinematics.scene_file import CellFile, load_cell
 from kinematics.segments import segment_box_distances, segment_distances
 
@@ -265,13 +265,14 @@ class AnyCellView:
         self.links: list[viser.MeshHandle | None] = [None] * cell.n_links
         self._lengths = np.full(cell.n_links, np.nan)
         self._color_sent: dict[str, tuple[int, int, int]] = {}
-        r = 0.2 * float(np.min(cell.radii)) if cell.n_links else 0.005
-        verts, faces = meshes.mesh_arrays(meshes.rod(1.0, r, segments=12))
+        rad = 0.2 * float(np.min(cell.radii)) if cell.n_links else 0.005
+        verts, faces = meshes.mesh_arrays(meshes.rod(1.0, rad, segments=12))
         self.clearance_line = sc.add_mesh_simple(
             "/clearance/line", verts, faces, color=palette.CLEARANCE, cast_shadow=False
         )
         self.clearance_ends = [
-            sc.add_icosphere(f"/clearance/{k}", radius=2 * r, color=palette.CLEARANCE) for k in "ab"
+            sc.add_icosphere(f"/clearance/{k}", radius=2 * rad, color=palette.CLEARANCE)
+            for k in "ab"
         ]
         self.clearance_label = sc.add_label("/clearance/label", "", anchor="bottom-left")
         #: robot -> (ViserUrdf, q column of each actuated URDF joint, mount frame)
@@ -387,13 +388,3 @@ class AnyCellView:
             end.position = p
         self.clearance_label.position = 0.5 * (a + b)
         self.clearance_label.text = f"{clearance / MM:.1f} mm"
-
-
-def load_any(path, range_check: bool = True) -> CellFile:
-    """The scene file as a CellFile (ConfigError on a bad file or a missing robots extra)."""
-    try:
-        return load_cell(path, range_check=range_check)
-    except ConfigError:
-        raise
-    except (ImportError, OSError, ValueError) as exc:
-        raise ConfigError(f"scene {path}: {exc}") from None

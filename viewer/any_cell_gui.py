@@ -54,7 +54,7 @@ class AnyCellGui:
             )  # fmt: skip
             self.reset = gui.add_button("Reset pose", hint="back to the start pose")
         self.poses.on_update(self._on_pose_selected)
-        self.reset.on_click(lambda _e: view.reset())
+        self.reset.on_click(self._on_reset)
         self.sliders: list[viser.GuiSliderHandle[float]] = []
         k = 0
         qs = [view.home, *(p.q for p in cf.poses)]
@@ -88,6 +88,9 @@ class AnyCellGui:
     @property
     def _syncing(self) -> bool:
         return getattr(self._guard, "on", False)
+
+    def _on_reset(self, _event) -> None:
+        self.view.reset()
 
     def _on_slider(self, _event) -> None:
         if not self._syncing:
