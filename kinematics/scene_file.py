@@ -69,11 +69,11 @@ KINDS = ("tripod", "planar_arm", "urdf")
 TRIPOD_JOINT_KEYS = ("z_mm", "psi_deg", "theta_deg", "phi_deg")
 ARM_JOINT_KEYS = ("theta1_deg", "theta2_deg", "theta3_deg", "x_mm", "y_mm", "lambda_deg")
 #: What the commands built on the paper's two robots (covering, placement, reproduce,
-#: trajectory, view) accept today.
+#: trajectory) accept today (``view`` shows any cell: viewer/any_cell.py).
 PAPER_CELL_ONLY = (
     "this command works on the paper's cell only today: one robot of kind 'tripod' followed "
     "by one of kind 'planar_arm', both with the identity mount, no allowed_pairs (kinds "
-    "'urdf' and other layouts: `multirobot check` and `multirobot pairs` work on any scene)"
+    "'urdf' and other layouts: `multirobot check`, `pairs` and `view` work on any scene)"
 )
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 _ROBOT_KEYS = ("name", "kind", "mount", "joints")
