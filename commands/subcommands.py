@@ -105,6 +105,10 @@ def _covering(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-joint-angles", action="store_true",
                    help="ignore the joint-angle limits (eq. 29) (needs --out)")  # fmt: skip
     p.add_argument("--no-sweep", action="store_true", help="skip the φ-swept layers")
+    p.add_argument("--phi-step-deg", type=number("deg", 0.0, 90.0, lo_open=True),
+                   help="swept possible sets sampled at φ steps of this [deg] (the "
+                   "paper's figure: 2) instead of the certified continuous sweep (needs "
+                   "--out)")  # fmt: skip
     p.add_argument("--stl", action="store_true", help="also export every layer as STL (mm)")
     p.add_argument("--ply", action="store_true", help="also export voxel centres as PLY (mm)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
@@ -131,6 +135,12 @@ def _covering(sub: argparse._SubParsersAction) -> None:
             tp = dataclasses.replace(tp, psi_range=(-a, a), theta_range=(-a, a))
         if args.det_sign:
             tp = dataclasses.replace(tp, det_sign=args.det_sign)
+        if args.phi_step_deg is not None:
+            if not args.out:
+                raise ConfigError("--phi-step-deg: a sampled sweep is not a guaranteed outer "
+                                  "set; it needs an explicit --out DIR (it never replaces the "
+                                  "scene's certified layers)")  # fmt: skip
+            cov = dataclasses.replace(cov, phi_step=args.phi_step_deg * DEG)
         scene = dataclasses.replace(scene, tripod=tp, covering=cov)
         constraints = None
         if args.det_sign == 0 or args.no_joint_angles:
@@ -152,7 +162,10 @@ def _covering(sub: argparse._SubParsersAction) -> None:
         out = Path(args.out) if args.out else default_directory(scene)
         bar = TqdmProgress(f"covering {scene.name}", disable=args.quiet)
         try:
-            layers = compute_and_save(scene, names, out, progress=bar, constraints=constraints)
+            layers = compute_and_save(
+                scene, names, out, progress=bar, constraints=constraints,
+                phi_sweep="interval" if args.phi_step_deg is None else "sampled",
+            )  # fmt: skip
         finally:
             bar.close()
         report = {}

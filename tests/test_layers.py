@@ -16,6 +16,7 @@ code that made them:
 
 from __future__ import annotations
 
+import json
 import math
 import os
 
@@ -408,3 +409,26 @@ def test_serial_link_points_never_fall_outside_the_possible_area(scene, layers):
         out = ~lay.possible.contains(p3)
         bad = th[np.flatnonzero(out)[:5] // (3 * POINTS_PER_LINK)]
         assert not out.any(), f"serial link points outside possible: {bad.tolist()}"
+
+
+def test_covering_cli_phi_step_gives_the_sampled_sweep_only_beside_the_scene_layers(
+    tmp_path, capsys
+):
+    """--phi-step-deg writes the paper's sampled sweep (never over the certified layers): a
+    subset of the continuous sweep at the same δ, marked "sampled" in the file."""
+    from commands.cli import main
+    from coverings.store import load_layer
+
+    assert main(["covering", "--phi-step-deg", "2", "--quiet"]) == 2
+    assert "--out" in capsys.readouterr().err
+    vols = {}
+    for mode, extra in (("interval", []), ("sampled", ["--phi-step-deg", "10"])):
+        out = tmp_path / mode
+        argv = ["covering", "--robot", "tripod", "--delta-mm", "40", "--out", str(out),
+                "--quiet", "--json", *extra]  # fmt: skip
+        assert main(argv) == 0
+        rep = json.loads(capsys.readouterr().out)
+        vols[mode] = rep["tripod_workspace_swept"]["possible_mm3"]
+        layer = load_layer(next(out.glob("tripod_workspace_swept*.npz")))
+        assert layer.meta["phi_sweep"] == mode, layer.meta
+    assert 0 < vols["sampled"] < vols["interval"]
