@@ -128,12 +128,14 @@ class WorkspaceSection(RunState):
         progress(0.8, "φ sweep of the workspace")
         w_in = sweep_certain(sc, neg.inner_points)
         w_poss = sweep_possible(sc, neg.inner | neg.boundary) | w_in
+        w_samp = sweep_possible(sc, neg.inner | neg.boundary, mode="sampled") | w_in
         progress(0.9, "φ sweep of the technological area")
         a_in = sweep_certain(sc, neg.area_points)
         a_poss = sweep_possible(sc, neg.area_inner | neg.area_boundary) | a_in
         phis = phi_values(sc)
         self.r["swept"] = {
             "certain": _vox_vol(w_in), "possible": _vox_vol(w_poss),
+            "possible_sampled": _vox_vol(w_samp),
             "phi_deg": [float(phis[0] / DEG), float(phis[-1] / DEG), len(phis)],
         }  # fmt: skip
         ac, ap = _area_vol(neg)
@@ -282,19 +284,22 @@ class WorkspaceSection(RunState):
             {"certain": dp["certain"], "possible": dp["possible"]},
         ))  # fmt: skip
         sw = r["swept"]
-        rat = [sw["certain"] / PAPER["swept"], sw["possible"] / PAPER["swept"]]
+        rat = [sw["certain"] / PAPER["swept"], sw["possible_sampled"] / PAPER["swept"]]
         rows.append(Row(
             "4", "Workspace swept over φ = 0°-90°, step 2°, det J < 0 (Fig. 9a)",
             "62.04 ×10⁶ mm³",
-            f"certain {sw['certain']:.2f}, possible {sw['possible']:.2f} ×10⁶ mm³",
+            f"certain {sw['certain']:.2f}, possible {sw['possible_sampled']:.2f} at the "
+            f"2° steps (continuous φ: {sw['possible']:.2f}) ×10⁶ mm³",
             rat, ratio_verdict(rat),
             f"Union of the {sw['phi_deg'][2]} tilted copies of row 3's sets (frame 0; tilt "
             f"axis offset x0 = {self.scene.tripod.base_offset_x / MM:g} mm, our choice: the "
-            "paper gives none).",
-            {"certain": sw["certain"], "possible": sw["possible"], "paper": PAPER["swept"]},
+            "paper gives none); the ratio uses the sampled sweep, as the paper's. The "
+            "certified possible set encloses every φ of the range (README note 14).",
+            {"certain": sw["certain"], "possible": sw["possible"],
+             "possible_sampled": sw["possible_sampled"], "paper": PAPER["swept"]},
         ))  # fmt: skip
         g_c = sw["certain"] / dn["certain"]
-        g_p = sw["possible"] / dn["possible"]
+        g_p = sw["possible_sampled"] / dn["possible"]
         g_paper = PAPER["swept"] / PAPER["det_neg"]
         rat = [g_c / g_paper, g_p / g_paper]
         rows.append(Row(
@@ -309,9 +314,11 @@ class WorkspaceSection(RunState):
             f"at fixed φ: certain {ar['certain']:.2f}, possible {ar['possible']:.2f}; "
             f"swept over φ: certain {ar['swept_certain']:.2f}, possible "
             f"{ar['swept_possible']:.2f} ×10⁶ mm³", [], "no paper number",
-            "Every point of the legs, platform edges, base edges and tool axis (sampled at "
-            "δ/2) for the intersection-free nodes; the turntable is a box, not a link, and "
-            f"is not part of it. Picture: {FIGURES['fig09']}.",
+            "Certain: points of the legs, platform edges, base edges and tool axis (at "
+            "δ/2) of proven intersection-free nodes; possible: interval enclosures of every "
+            "link over every inner and boundary box, swept over the continuous φ range (a "
+            "guaranteed outer set, README). The turntable is a box, not a link, and is not "
+            f"part of it. Picture: {FIGURES['fig09']}.",
             dict(ar),
         ))  # fmt: skip
         return rows
