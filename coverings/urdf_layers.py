@@ -31,10 +31,13 @@ Voxel index: ``floor(x/δ + 0.5)`` (:class:`coverings.voxels.VoxelSet`).
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -238,9 +241,7 @@ def _single_voxel_kernel(lo, hi, delta, pad, out):
 
 def _single_voxels(lo: np.ndarray, hi: np.ndarray, delta: float) -> np.ndarray:
     out = np.empty((lo.shape[0], 3), np.int64)
-    _single_voxel_kernel(
-        np.ascontiguousarray(lo), np.ascontiguousarray(hi), delta, PAD, out
-    )
+    _single_voxel_kernel(np.ascontiguousarray(lo), np.ascontiguousarray(hi), delta, PAD, out)
     return out
 
 
@@ -290,7 +291,7 @@ def urdf_layers(
     *,
     target: float | None = None,
     budget: int = DEFAULT_BUDGET,
-    n_random: int = 200_000,
+    n_random: int = 100_000,
     n_area_configs: int = 50_000,
     tool: str | None = None,
     area: bool = True,
@@ -306,7 +307,8 @@ def urdf_layers(
             (default 2·delta), > 0.
         budget: most joint boxes evaluated (>= 1); when the next split would pass it, every
             pending box is kept as it is (still outer, only coarser).
-        n_random: random configurations for the certain workspace (besides box centres).
+        n_random: random configurations for the certain workspace, and at most as many
+            box centres (the interval FK costs ~30-60 µs per configuration for the UR5).
         n_area_configs: configurations (box centres first, then random) for the certain area.
         tool: body whose frame origin is the tool point (default: the last body).
         area: also the area layers (else they are empty).
@@ -380,7 +382,8 @@ def urdf_layers(
         if len(idx):
             paint(t_lo[idx], t_hi[idx], t_lo[idx], t_hi[idx], ws_grid)
             if area and s_lo.shape[1]:
-                paint(*(np.ascontiguousarray(e) for e in _ends(s_lo[idx], s_hi[idx])), ar_grid)
+                e0, e1, e2, e3 = (np.ascontiguousarray(e) for e in _ends(s_lo[idx], s_hi[idx]))
+                paint(e0, e1, e2, e3, ar_grid)
             cen = 0.5 * (boxes_lo[idx] + boxes_hi[idx])
             if axis is not None:  # any q[0] in the range: spread the centres over it
                 cen[:, 0] = rng.uniform(q_lo[0], q_hi[0], size=len(cen))
@@ -410,6 +413,8 @@ def urdf_layers(
 
     # certain: degenerate boxes at box centres and random configurations
     cen = np.concatenate(centres) if centres else np.empty((0, dof))
+    if len(cen) > n_random:  # as many box centres as random configurations, at most
+        cen = cen[rng.choice(len(cen), n_random, replace=False)]
     rand = rng.uniform(q_lo, q_hi, size=(n_random, dof))
     qs = np.concatenate([cen, rand])
     ws_ijk, ws_q = [], []
@@ -469,3 +474,36 @@ def urdf_layers(
         ws_possible, ws_certain, w_ijk, w_q,
         ar_possible, ar_certain, a_ijk, a_q, a_link, a_t, stats,
     )  # fmt: skip
+
+
+ALGORITHM = "urdf-layers-v1"  # bump when the construction changes (part of the hash)
+KINDS = ("workspace_possible", "workspace_certain", "area_possible", "area_certain")
+
+
+def layers_hash(chain: UrdfChain, lay: UrdfLayers) -> str:
+    """SHA-256 of everything the layers depend on: the chain (tree, origins, axes, joint
+    ranges, capsule axes), δ, the target width, the budget, the tool and the algorithm."""
+    h = hashlib.sha256(ALGORITHM.encode())
+    lo, hi = chain.limits()
+    for a in (chain.parent, chain.origin, chain.jtype, chain.axis, chain.qidx, chain.mult,
+              chain.offset, chain.cap_body, chain.cap_ends, lo, hi):  # fmt: skip
+        arr = np.ascontiguousarray(a)
+        h.update(str(arr.dtype).encode() + str(arr.shape).encode() + arr.tobytes())
+    h.update(json.dumps([lay.delta, lay.target, lay.stats.get("budget"), lay.tool]).encode())
+    return h.hexdigest()
+
+
+def save_urdf_layers(chain: UrdfChain, lay: UrdfLayers, directory: str | Path) -> list[Path]:
+    """Write the four sets as ``<robot>_<kind>.npz`` (kinds :data:`KINDS`) in ``directory``,
+    each with the robot, :func:`layers_hash`, δ and the stats in its metadata (the witnesses
+    stay in memory)."""
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    key = layers_hash(chain, lay)
+    out = []
+    for kind in KINDS:
+        p = d / f"{lay.robot}_{kind}.npz"
+        getattr(lay, kind).save(p, robot=lay.robot, kind=kind, hash=key, tool=lay.tool,
+                                target=lay.target, stats=lay.stats)  # fmt: skip
+        out.append(p)
+    return out

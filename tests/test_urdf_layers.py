@@ -73,9 +73,12 @@ def planar() -> UrdfChain:
     return load_urdf_chain(DATA / "planar_2link.urdf")
 
 
-@pytest.fixture(scope="module")
-def planar_layers(planar) -> UrdfLayers:
-    return urdf_layers(planar, 0.02, n_random=20_000, n_area_configs=5_000)
+@pytest.fixture(scope="module", params=[True, False], ids=["revolve", "plain"])
+def planar_layers(planar, request) -> UrdfLayers:
+    lay = urdf_layers(planar, 0.02, n_random=20_000, n_area_configs=5_000,
+                      revolve=request.param)  # fmt: skip
+    assert (lay.stats["revolution_axis_xy"] is not None) == request.param
+    return lay
 
 
 def test_planar_chain_is_the_annulus_arm(planar):
@@ -125,8 +128,9 @@ def test_planar_workspace_against_the_annulus(planar_layers):
 
 
 def test_a_small_budget_stays_outer(planar):
-    lay = urdf_layers(planar, 0.02, budget=64, n_random=2000, n_area_configs=500)
-    assert lay.stats["budget_hit"] and lay.stats["boxes_evaluated"] <= 64
+    lay = urdf_layers(planar, 0.02, budget=16, n_random=2000, n_area_configs=500,
+                      revolve=False)  # fmt: skip
+    assert lay.stats["budget_hit"] and lay.stats["boxes_evaluated"] <= 16
     _check_possible(planar, lay, 20_000, 20)
     _check_certain(planar, lay, 500)
 
@@ -170,3 +174,17 @@ def test_ur5_possible_and_certain():
     assert lay.tool == ur5.body_names[-1]
     _check_possible(ur5, lay, 100_000, 40)
     _check_certain(ur5, lay, 2000)
+
+
+def test_save_and_hash(planar, planar_layers, tmp_path):
+    from coverings.urdf_layers import KINDS, layers_hash, save_urdf_layers
+    from coverings.voxels import VoxelSet
+
+    paths = save_urdf_layers(planar, planar_layers, tmp_path)
+    key = layers_hash(planar, planar_layers)
+    for kind, p in zip(KINDS, paths):
+        vox, meta = VoxelSet.load(p, return_metadata=True)
+        assert vox == getattr(planar_layers, kind)
+        assert meta["hash"] == key and meta["kind"] == kind
+    nar = load_urdf_chain(DATA / "planar_2link.urdf", limits={"shoulder": (0.0, 1.0)})
+    assert layers_hash(nar, planar_layers) != key
