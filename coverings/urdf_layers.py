@@ -305,8 +305,9 @@ def urdf_layers(
         delta: voxel edge [m], > 0.
         target: a box is kept once all its enclosures are narrower than this [m]
             (default 2·delta), > 0.
-        budget: most joint boxes evaluated (>= 1); when the next split would pass it, every
-            pending box is kept as it is (still outer, only coarser).
+        budget: most joint boxes evaluated (>= 1); when the next level would pass it, only
+            the widest pending boxes are split and the others kept as they are (still outer,
+            only coarser).
         n_random: random configurations for the certain workspace, and at most as many
             box centres (the interval FK costs ~30-60 µs per configuration for the UR5).
         n_area_configs: configurations (box centres first, then random) for the certain area.
@@ -375,9 +376,11 @@ def urdf_layers(
             width = np.maximum(width, (s_hi - s_lo).max(axis=(1, 2, 3)))
         done = width <= target
         n_split = int((~done).sum())
-        if evaluated + 2 * n_split > budget:
-            done[:] = True
-            budget_hit = n_split > 0
+        if evaluated + 2 * n_split > budget:  # split only the widest boxes the budget allows
+            allow = max(0, (budget - evaluated) // 2)
+            order = np.argsort(-np.where(done, -np.inf, width), kind="stable")
+            done[order[allow:]] = True
+            budget_hit = n_split > allow
         idx = np.flatnonzero(done)
         if len(idx):
             paint(t_lo[idx], t_hi[idx], t_lo[idx], t_hi[idx], ws_grid)

@@ -171,7 +171,7 @@ def test_ur5_possible_and_certain():
     ur5 = next(r for r in cf.cell.robots if r.name == "ur5")
     assert isinstance(ur5, UrdfChain)
     lay = urdf_layers(ur5, 0.05, budget=200_000, n_random=20_000, n_area_configs=5_000)
-    assert lay.tool == ur5.body_names[-1]
+    assert lay.tool == "tool0"
     _check_possible(ur5, lay, 100_000, 40)
     _check_certain(ur5, lay, 2000)
 
