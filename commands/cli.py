@@ -329,9 +329,9 @@ def _registrars():
     """Subcommands that live next to the code they drive (imported lazily when run)."""
     from sweep.cli import REGISTRARS as sweep_registrars
 
-    from . import cell, subcommands
+    from . import cell, subcommands, urdf_covering
 
-    return [*subcommands.REGISTRARS, cell.register, *sweep_registrars]
+    return [*subcommands.REGISTRARS, cell.register, urdf_covering.register, *sweep_registrars]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -188,3 +188,26 @@ def test_save_and_hash(planar, planar_layers, tmp_path):
         assert meta["hash"] == key and meta["kind"] == kind
     nar = load_urdf_chain(DATA / "planar_2link.urdf", limits={"shoulder": (0.0, 1.0)})
     assert layers_hash(nar, planar_layers) != key
+
+
+def test_command_line(tmp_path):
+    """urdf-covering writes the four sets; bad robot / scene / delta exit 2."""
+    from commands.cli import main
+    from coverings.voxels import VoxelSet
+
+    scene = tmp_path / "planar.toml"
+    scene.write_text(
+        'schema_version = 2\nname = "planar"\n[[robots]]\nname = "arm2"\nkind = "urdf"\n'
+        f'urdf = "{(DATA / "planar_2link.urdf").as_posix()}"\n'
+        "mount = { position_mm = [0, 0, 0], rpy_deg = [0, 0, 0] }\n"
+    )
+    out = tmp_path / "layers"
+    argv = ["urdf-covering", str(scene), "--robot", "arm2", "--delta-mm", "40", "--out", str(out)]
+    assert main(argv) == 0
+    vox = VoxelSet.load(out / "arm2_workspace_possible.npz")
+    assert vox.count > 0 and vox.frame == "arm2_base"
+    assert main([*argv[:3], "nope", *argv[4:]]) == 2
+    assert main(["urdf-covering", str(tmp_path / "missing.toml"), "--robot", "arm2"]) == 2
+    with pytest.raises(SystemExit) as e:
+        main([*argv[:5], "0", *argv[6:]])
+    assert e.value.code == 2
