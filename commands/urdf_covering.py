@@ -23,8 +23,6 @@ def cmd_urdf_covering(args) -> int:
         raise ConfigError(
             f"--robot {args.robot!r}: not a URDF robot of {cf.name}; URDF robots: {sorted(urdf)}"
         )
-    if args.budget < 1:
-        raise ConfigError(f"--budget {args.budget}: must be >= 1 boxes")
     chain = urdf[args.robot]
     lay = urdf_layers(chain, args.delta_mm * MM, budget=args.budget)
     out = args.out or ASSETS / "coverings" / cf.name
@@ -57,7 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add ``urdf-covering``."""
     from coverings.urdf_layers import DEFAULT_BUDGET
 
-    from .cli import add_scene_argument, number
+    from .cli import add_scene_argument, integer, number
 
     p = sub.add_parser(
         "urdf-covering",
@@ -67,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", required=True, help="name of a robot of kind 'urdf' in the scene")
     p.add_argument("--delta-mm", type=number("mm", 1.0, 200.0), default=20.0,
                    help="voxel edge δ [mm] (default 20)")  # fmt: skip
-    p.add_argument("--budget", type=int, default=DEFAULT_BUDGET,
+    p.add_argument("--budget", type=integer(1, 10**9), default=DEFAULT_BUDGET,
                    help=f"most joint boxes of the paving (default {DEFAULT_BUDGET})")  # fmt: skip
     p.add_argument("--out", default=None, help="directory (default assets/coverings/<scene>/)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
