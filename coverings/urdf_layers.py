@@ -108,7 +108,8 @@ def _tool_index(chain: UrdfChain, tool: str | None) -> int:
 @njit(cache=True)
 def _paint_kernel(a_lo, a_hi, b_lo, b_hi, delta, pad, org, grid):
     """Mark in ``grid`` (voxel org + (a, b, c)) every voxel met by the hull of the boxes
-    [a_lo, a_hi] and [b_lo, b_hi] (M, 3) (pieces of t-length giving steps <= delta)."""
+    [a_lo, a_hi] and [b_lo, b_hi] (M, 3) (pieces of t-length giving steps <= delta);
+    True (and stop) if a piece leaves the grid."""
     for m in range(a_lo.shape[0]):
         d = 0.0
         for j in range(3):
@@ -129,10 +130,14 @@ def _paint_kernel(a_lo, a_hi, b_lo, b_hi, delta, pad, org, grid):
                 hi = max(hi0, hi1) + pad
                 i0[j] = int(math.floor(lo / delta + 0.5)) - org[j]
                 i1[j] = int(math.floor(hi / delta + 0.5)) - org[j]
+            for j in range(3):
+                if i0[j] < 0 or i1[j] >= grid.shape[j]:
+                    return True
             for a in range(i0[0], i1[0] + 1):
                 for b in range(i0[1], i1[1] + 1):
                     for c in range(i0[2], i1[2] + 1):
                         grid[a, b, c] = True
+    return False
 
 
 @njit(cache=True, inline="always")
@@ -170,12 +175,15 @@ def _paint_ring_kernel(a_lo, a_hi, b_lo, b_hi, delta, pad, ax, ay, drho, korg, g
                 hi[j] = max(hi0, hi1) + pad
             r0, r1 = _rho_range(lo[0], hi[0], lo[1], hi[1], ax, ay)
             i0 = int(math.floor(max(r0 - pad, 0.0) / drho))
-            i1 = min(int(math.floor((r1 + pad) / drho)), grid.shape[0] - 1)
+            i1 = int(math.floor((r1 + pad) / drho))
             k0 = int(math.floor(lo[2] / delta + 0.5)) - korg
             k1 = int(math.floor(hi[2] / delta + 0.5)) - korg
+            if i1 >= grid.shape[0] or k0 < 0 or k1 >= grid.shape[1]:
+                return True
             for a in range(i0, i1 + 1):
                 for c in range(k0, k1 + 1):
                     grid[a, c] = True
+    return False
 
 
 @njit(cache=True)
@@ -335,35 +343,42 @@ def urdf_layers(
     f_lo, f_hi, s_lo, s_hi = _run(chain, q_lo[None], q_hi[None])
     all_lo = np.concatenate([f_lo[0, k_tool, 9:][None], s_lo[0].reshape(-1, 3)]).min(axis=0)
     all_hi = np.concatenate([f_hi[0, k_tool, 9:][None], s_hi[0].reshape(-1, 3)]).max(axis=0)
-    org = np.floor((all_lo - PAD) / delta + 0.5).astype(np.int64)
-    top = np.floor((all_hi + PAD) / delta + 0.5).astype(np.int64)
+    axis = _revolution_axis(chain) if revolve else None
+    if axis is not None:  # the xy square around the disk the revolved points fill
+        r_max = _rho_range(all_lo[0], all_hi[0], all_lo[1], all_hi[1], *axis)[1]
+        all_lo[:2] = np.array(axis) - r_max
+        all_hi[:2] = np.array(axis) + r_max
+    # two voxels of margin (sub-box enclosures lie inside the root enclosure)
+    org = np.floor((all_lo - PAD) / delta + 0.5).astype(np.int64) - 2
+    top = np.floor((all_hi + PAD) / delta + 0.5).astype(np.int64) + 2
     shape = tuple(int(v) for v in top - org + 1)
     if math.prod(shape) > MAX_GRID:
         raise ValueError(
             f"delta = {delta * 1e3:g} mm gives a grid of {shape} voxels over the root "
             f"enclosure (more than {MAX_GRID}); choose a larger delta"
         )
-    axis = _revolution_axis(chain) if revolve else None
     if axis is None:
         ws_grid = np.zeros(shape, np.bool_)
         ar_grid = np.zeros(shape, np.bool_)
 
         def paint(a_lo, a_hi, b_lo, b_hi, grid):
-            _paint_kernel(a_lo, a_hi, b_lo, b_hi, delta, PAD, org, grid)
+            if _paint_kernel(a_lo, a_hi, b_lo, b_hi, delta, PAD, org, grid):
+                raise RuntimeError("an enclosure left the root enclosure's grid")
     else:
         ax, ay = axis
         drho = delta / 4
-        r_max = _rho_range(all_lo[0], all_hi[0], all_lo[1], all_hi[1], ax, ay)[1]
-        rshape = (int(r_max / drho) + 2, shape[2])
+        rshape = (int((r_max + 2 * delta) / drho) + 2, shape[2])
         ws_grid = np.zeros(rshape, np.bool_)
         ar_grid = np.zeros(rshape, np.bool_)
 
         def paint(a_lo, a_hi, b_lo, b_hi, grid):
-            _paint_ring_kernel(a_lo, a_hi, b_lo, b_hi, delta, PAD, ax, ay, drho, org[2], grid)
+            if _paint_ring_kernel(a_lo, a_hi, b_lo, b_hi, delta, PAD, ax, ay, drho, org[2], grid):
+                raise RuntimeError("an enclosure left the root enclosure's (rho, z) grid")
 
     boxes_lo, boxes_hi = q_lo[None].copy(), q_hi[None].copy()
-    if axis is not None:  # every point moved by q[0] revolves: pave with q[0] = 0
-        boxes_lo[:, 0] = boxes_hi[:, 0] = 0.0
+    if axis is not None:  # every point moved by q[0] revolves: pave with q[0] fixed
+        # (the mid-range value: its enclosures lie inside the root enclosure's grid)
+        boxes_lo[:, 0] = boxes_hi[:, 0] = 0.5 * (q_lo[0] + q_hi[0])
     evaluated, kept, level, budget_hit = 0, 0, 0, False
     centres: list[np.ndarray] = []
     while len(boxes_lo):
