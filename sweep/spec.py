@@ -266,13 +266,28 @@ def point_scene(scene_data: dict, params: dict[str, float], source: str) -> Scen
     return scene_from_dict(apply_parameters(data, params), source=source)
 
 
+def schema1_data(scene_data: dict, source: str) -> dict:
+    """Parsed scene TOML in the schema-1 form whose keys sweeps vary (a copy; a schema-2
+    file must describe the paper's cell, else ConfigError)."""
+    data = copy.deepcopy(scene_data)
+    if data.get("schema_version") == 2:
+        scene_from_dict(copy.deepcopy(data), source=source)  # the paper's cell, else exit 2
+        data = to_schema1(data, source)
+    return data
+
+
 def store_scene(scene_text: str, params: dict[str, float], source: str) -> Scene:
     """:func:`point_scene` of a scene file's text (a result store keeps the text its points
-    were computed on, whatever the file holds now)."""
+    were computed on, whatever the file holds now), read as :func:`spec_from_dict` reads
+    it (:func:`schema1_data`)."""
     try:
         data = tomllib.loads(scene_text)
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"scene {source}: not valid TOML: {exc}") from exc
+    try:
+        data = schema1_data(data, source)
+    except ConfigError as exc:
+        raise SpecError(f"scene {source}: {exc}") from exc
     return point_scene(data, params, source)
 
 
@@ -405,10 +420,7 @@ def spec_from_dict(
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"scene: {scene_path} is not valid TOML: {exc}") from exc
     try:
-        scene_data = copy.deepcopy(scene_data)
-        if scene_data.get("schema_version") == 2:  # sweeps vary the schema-1 keys
-            scene_from_dict(scene_data, source=str(scene_path))  # the paper's cell, else exit 2
-            scene_data = to_schema1(scene_data, str(scene_path))
+        scene_data = schema1_data(scene_data, str(scene_path))  # sweeps vary schema-1 keys
         base = scene_from_dict(copy.deepcopy(scene_data), source=str(scene_path))
     except ConfigError as exc:
         raise SpecError(f"scene {scene_path}: {exc}") from exc
