@@ -196,6 +196,14 @@ def load_layer(
                 f"{path}: stale — computed from other {groups} parameters (hash "
                 f"{meta.get('params_hash')} != {want} of scene {scene.name!r}); {_REGENERATE}"
             )
+        if meta.get("phi_sweep", "interval") != "interval":
+            # a sampled sweep has the scene's hash but is no outer set: proofs, the viewer and
+            # sweeps must not take it for the certified layer
+            raise CoveringFileError(
+                f"{path}: not the certified layer — its φ sweep is {meta.get('phi_sweep')!r} "
+                "(written by `multirobot covering --phi-step-deg` for comparison; the possible "
+                f"set can miss points between the sampled tilts); {_REGENERATE}"
+            )
     return Layer(got_name, meta["frame"], parts["inner"], parts["boundary"], meta)
 
 

@@ -431,4 +431,20 @@ def test_covering_cli_phi_step_gives_the_sampled_sweep_only_beside_the_scene_lay
         vols[mode] = rep["tripod_workspace_swept"]["possible_mm3"]
         layer = load_layer(next(out.glob("tripod_workspace_swept*.npz")))
         assert layer.meta["phi_sweep"] == mode, layer.meta
+    # a sampled sweep is never taken for the scene's certified layer, even under its hash
+    from coverings.store import CoveringFileError
+
+    scene = load_scene()
+    sampled = tmp_path / "sampled2"
+    assert main(["covering", "--robot", "tripod", "--phi-step-deg", "2", "--out", str(sampled),
+                 "--quiet", "--json", "--delta-mm", "40"]) == 0  # fmt: skip
+    capsys.readouterr()
+    import dataclasses
+
+    coarse = dataclasses.replace(scene, covering=dataclasses.replace(scene.covering, delta=0.04))
+    with pytest.raises(CoveringFileError, match="not the certified layer"):
+        load_layer(sampled / "tripod_workspace_swept.npz", coarse)
+    layers, problems = load_layers(coarse, sampled, names=["tripod_workspace_swept"])
+    assert not layers and "--phi-step-deg" in problems["tripod_workspace_swept"]
+    load_layer(sampled / "tripod_workspace.npz", coarse)  # frame-1 layers are unaffected
     assert 0 < vols["sampled"] < vols["interval"]
