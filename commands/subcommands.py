@@ -83,7 +83,7 @@ class TqdmProgress:
 
 
 def _covering(sub: argparse._SubParsersAction) -> None:
-    from .cli import add_scene_argument, number
+    from .cli import add_scene_argument, integer, number
 
     p = sub.add_parser(
         "covering",
@@ -98,8 +98,7 @@ def _covering(sub: argparse._SubParsersAction) -> None:
                    help="ψ, θ ∈ ±this [deg] (scene: tripod.psi/theta ranges)")  # fmt: skip
     p.add_argument(
         "--det-sign",
-        type=int,
-        choices=(-1, 0, 1),
+        type=integer(-1, 1),
         help="required sign of det J; 0 = ignore singularities (needs --out)",
     )
     p.add_argument("--no-joint-angles", action="store_true",
@@ -344,7 +343,8 @@ def _placement(sub: argparse._SubParsersAction) -> None:
             if args.x_mm is not None or args.y_mm is not None or args.lambda_deg is not None:
                 if None in (args.x_mm, args.y_mm, args.lambda_deg):
                     raise ConfigError("give all of --x-mm, --y-mm, --lambda-deg")
-                cases = [("given", args.x_mm * MM, args.y_mm * MM, args.lambda_deg * DEG, "")]
+                cases = [("given", args.x_mm * MM, args.y_mm * MM, args.lambda_deg * DEG, "",
+                          scene.pose.phi)]  # fmt: skip
                 if args.range_check:
                     given = scene.pose.replace(x_s=cases[0][1], y_s=cases[0][2], lam=cases[0][3])
                     scene.check_pose(given, names={"x_s": "--x-mm", "y_s": "--y-mm",
@@ -359,23 +359,26 @@ def _placement(sub: argparse._SubParsersAction) -> None:
                     except KeyError as exc:
                         raise ConfigError(str(exc.args[0])) from None
                     exp = next(p.expect for p in scene.poses if p.name == nm)
-                    cases.append((nm, c.x_s, c.y_s, c.lam, exp))
+                    cases.append((nm, c.x_s, c.y_s, c.lam, exp, c.phi))
             out["placements"] = []
             out["criterion"] = criterion
-            prover = prover_for(scene, layers, swept=args.swept) if criterion == "certified" \
-                else None  # fmt: skip
-            for nm, x, y, lam, exp in cases:
+            provers: dict = {}  # by tilt: a named pose is proven at its own φ
+            for nm, x, y, lam, exp, phi in cases:
                 r = checker.check(x, y, lam)
                 paper = {"distance_mm": r.distance / MM, "verdict": r.verdict,
                          "ms": r.seconds * 1e3,
                          "closest_voxels_mm": (r.closest / MM).round(3).tolist()}  # fmt: skip
                 entry = {"name": nm, "x_mm": x / MM, "y_mm": y / MM, "lambda_deg": lam / DEG,
                          "expected": exp or None}  # fmt: skip
-                if prover is None:
+                if criterion == "paper":
                     verdicts.append(r.verdict == "safe")
                     entry.update(paper)
                 else:
-                    proof = prover.prove(x, y, lam).as_dict()
+                    key = None if args.swept else phi
+                    if key not in provers:
+                        provers[key] = prover_for(scene, layers, swept=args.swept, phi=phi)
+                    proof = provers[key].prove(x, y, lam).as_dict()
+                    proof["phi_deg"] = None if args.swept else phi / DEG
                     verdicts.append(proof["verdict"] == "proven_safe")
                     entry.update(verdict=proof["verdict"], ms=proof["seconds"] * 1e3,
                                  evidence=proof, paper=paper)  # fmt: skip

@@ -41,7 +41,7 @@ from scipy.spatial import cKDTree
 
 from kinematics.interference import check_batch, link_segments
 from kinematics.model import N_LINKS, TRIPOD_LINKS, CellModel
-from kinematics.params import Scene
+from kinematics.params import ConfigError, Scene
 from kinematics.segments import segment_box_distances, segment_distances
 from kinematics.serial import serial_frame_pose
 
@@ -145,7 +145,9 @@ class PlacementProver:
         if tripod_area.delta != serial_area.delta:
             raise ValueError("areas must share δ")
         if tripod_area.is_empty or serial_area.is_empty:
-            raise ValueError("cannot prove anything about an empty area")
+            raise ConfigError("the tripod's or the serial arm's technological area is empty "
+                              "(no feasible configuration at this tilt): nothing to prove; "
+                              "check the scene's ranges and limits")  # fmt: skip
         self.scene = scene
         self.delta = tripod_area.delta
         self.phi = phi
@@ -286,6 +288,8 @@ class PlacementProver:
         """(witness or None, smallest clearance found [m]): random pairs of the tables, then
         a local search from the best pairs that only accepts feasible configurations."""
         rng = self._rng
+        if not len(self.tripod_q) or not len(self.serial_q):
+            return None, math.inf  # no feasible configuration sampled: no witness
         it = rng.integers(0, len(self.tripod_q), pairs)
         js = rng.integers(0, len(self.serial_q), pairs)
         qt, qs = self.tripod_q[it], self.serial_q[js]

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from kinematics.params import ConfigError
 from kinematics.robots.urdf_chain import FIXED, REVOLUTE, UrdfChain
 
 from .urdf_workspace import _run
@@ -353,9 +354,9 @@ def urdf_layers(
     top = np.floor((all_hi + PAD) / delta + 0.5).astype(np.int64) + 2
     shape = tuple(int(v) for v in top - org + 1)
     if math.prod(shape) > MAX_GRID:
-        raise ValueError(
-            f"delta = {delta * 1e3:g} mm gives a grid of {shape} voxels over the root "
-            f"enclosure (more than {MAX_GRID}); choose a larger delta"
+        raise ConfigError(
+            f"delta = {delta * 1e3:g} mm (--delta-mm) gives a grid of {shape} voxels over the "
+            f"root enclosure (more than {MAX_GRID}); choose a larger delta"
         )
     if axis is None:
         ws_grid = np.zeros(shape, np.bool_)
