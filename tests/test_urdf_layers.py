@@ -150,7 +150,7 @@ def test_narrowed_ranges_shrink_the_layers(planar, planar_layers):
     "kw, field",
     [({"delta": 0.0}, "delta"), ({"delta": float("nan")}, "delta"),
      ({"delta": 0.02, "target": -1.0}, "target"), ({"delta": 0.02, "budget": 0}, "budget"),
-     ({"delta": 0.02, "tool": "nope"}, "tool")],
+     ({"delta": 0.02, "tool": "nope"}, "tool"), ({"delta": 1e-5, "budget": 10}, "--delta-mm")],
 )  # fmt: skip
 def test_bad_input_names_the_field(planar, kw, field):
     with pytest.raises(ValueError, match=field):
