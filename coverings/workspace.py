@@ -535,6 +535,17 @@ def certified_area(lo: np.ndarray, hi: np.ndarray, step: np.ndarray, r: float, R
     return g.voxels()
 
 
+def area_grid(R: float, r: float, h: float, z_lo: float, z_hi: float,
+              margin: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(lo, hi) (3,) [m] of the frame-1 grid for the tripod's technological area (base radius
+    R, platform radius r, tool offset h, platform heights [z_lo, z_hi]), with ``margin`` to
+    spare: R + 2r + h from the axis horizontally. The markers report a point or enclosure
+    outside it (an error, never a voxel lost)."""
+    ext = R + 2 * r + h + margin
+    return (np.array([-ext, -ext, min(0.0, z_lo - r) - margin]),
+            np.array([ext, ext, z_hi + r + h + margin]))  # fmt: skip
+
+
 def certified_tripod_area(scene: Scene, paving: Paving, *, link_model: CellModel | None = None,
                           turntable: bool = True, offset=None) -> VoxelSet:  # fmt: skip
     """The certified possible technological area (frame 1) of the scene's tripod over the
@@ -546,9 +557,7 @@ def certified_tripod_area(scene: Scene, paving: Paving, *, link_model: CellModel
     delta = scene.covering.delta
     r, R, h = tp.platform_radius, tp.base_radius, tp.tool_offset
     lo0, hi0, _ = covering_box(scene)
-    a_ext = max(R, r + h) + 10 * delta
-    a_lo = np.array([-a_ext, -a_ext, min(0.0, lo0[0] - r) - 10 * delta])
-    a_hi = np.array([a_ext, a_ext, hi0[0] + r + h + 10 * delta])
+    a_lo, a_hi = area_grid(R, r, h, lo0[0], hi0[0], 10 * delta)
     tt = None
     if turntable:
         model = link_model or CellModel.from_scene(scene, pairs="tripod")
@@ -683,9 +692,7 @@ def proven_area_points(nodes, use, r, R, h, delta, lo0, hi0) -> np.ndarray:
     voxel of ``VoxelSet.from_points(result)`` holds a point of a feasible configuration."""
     spacing = delta / 2
     sub = _SUB
-    a_ext = max(R, r + h) + 2 * delta
-    lo = np.array([-a_ext, -a_ext, min(0.0, lo0[0] - r) - 2 * delta])
-    hi = np.array([a_ext, a_ext, hi0[0] + r + h + 2 * delta])
+    lo, hi = area_grid(R, r, h, lo0[0], hi0[0], 2 * delta)
     org = np.floor((lo / delta + 0.5) * sub).astype(np.int64) - 1
     shape = tuple(int(v) for v in np.floor((hi / delta + 0.5) * sub).astype(np.int64) - org + 2)
     de = delta / 4
@@ -882,9 +889,7 @@ def tripod_workspace(
         report(0.75, "technological area")
         t3 = time.perf_counter()
         spacing = delta / 2
-        a_ext = max(R, r + h) + 2 * delta
-        a_lo = np.array([-a_ext, -a_ext, min(0.0, lo0[0] - r) - 2 * delta])
-        a_hi = np.array([a_ext, a_ext, hi0[0] + r + h + 2 * delta])
+        a_lo, a_hi = area_grid(R, r, h, lo0[0], hi0[0], 2 * delta)
         de = delta / 4
         e_lo = np.floor(np.array([-(r + r), lo0[0] - r]) / de).astype(np.int64) - 2
         e_hi = np.floor(np.array([R + r + r, hi0[0] + r]) / de).astype(np.int64) + 2
