@@ -480,6 +480,10 @@ def urdf_layers(
         "budget_hit": budget_hit,
         "levels": level,
         "revolution_axis_xy": axis,
+        "revolve": revolve,
+        "n_random": n_random,
+        "n_area_configs": n_area_configs,
+        "seed": seed,
         "seconds_paving": round(t_pave, 3),
         "seconds": round(time.perf_counter() - t0, 3),
         "workspace_possible": ws_possible.count,
@@ -501,14 +505,16 @@ KINDS = ("workspace_possible", "workspace_certain", "area_possible", "area_certa
 
 def layers_hash(chain: UrdfChain, lay: UrdfLayers) -> str:
     """SHA-256 of everything the layers depend on: the chain (tree, origins, axes, joint
-    ranges, capsule axes), δ, the target width, the budget, the tool and the algorithm."""
+    ranges, capsule axes), δ, the target width, the tool, the budget, the revolution
+    shortcut, the certain sets' sample counts and seed, and the algorithm."""
     h = hashlib.sha256(ALGORITHM.encode())
     lo, hi = chain.limits()
     for a in (chain.parent, chain.origin, chain.jtype, chain.axis, chain.qidx, chain.mult,
               chain.offset, chain.cap_body, chain.cap_ends, lo, hi):  # fmt: skip
         arr = np.ascontiguousarray(a)
         h.update(str(arr.dtype).encode() + str(arr.shape).encode() + arr.tobytes())
-    h.update(json.dumps([lay.delta, lay.target, lay.stats.get("budget"), lay.tool]).encode())
+    opts = [lay.stats.get(k) for k in ("budget", "revolve", "n_random", "n_area_configs", "seed")]
+    h.update(json.dumps([lay.delta, lay.target, lay.tool, *opts]).encode())
     return h.hexdigest()
 
 

@@ -211,3 +211,14 @@ def test_command_line(tmp_path):
     with pytest.raises(SystemExit) as e:
         main([*argv[:5], "0", *argv[6:]])
     assert e.value.code == 2
+
+
+def test_hash_covers_the_options_that_change_the_sets(planar, planar_layers):
+    from dataclasses import replace
+
+    from coverings.urdf_layers import layers_hash
+
+    key = layers_hash(planar, planar_layers)
+    for k, v in (("revolve", not planar_layers.stats["revolve"]), ("seed", 1), ("n_random", 7)):
+        other = replace(planar_layers, stats={**planar_layers.stats, k: v})
+        assert layers_hash(planar, other) != key, k
