@@ -288,8 +288,8 @@ class WorkspaceSection(RunState):
         rows.append(Row(
             "4", "Workspace swept over φ = 0°-90°, step 2°, det J < 0 (Fig. 9a)",
             "62.04 ×10⁶ mm³",
-            f"certain {sw['certain']:.2f}, possible {sw['possible_sampled']:.2f} at the "
-            f"2° steps (continuous φ: {sw['possible']:.2f}) ×10⁶ mm³",
+            f"certain {sw['certain']:.2f}, possible {sw['possible_sampled']:.2f} ×10⁶ mm³ "
+            f"(2° steps; continuous φ: possible {sw['possible']:.2f})",
             rat, ratio_verdict(rat),
             f"Union of the {sw['phi_deg'][2]} tilted copies of row 3's sets (frame 0; tilt "
             f"axis offset x0 = {self.scene.tripod.base_offset_x / MM:g} mm, our choice: the "

@@ -144,6 +144,10 @@ def test_volume_rows(run, rid, key):
     assert base_verdict(cells[5]) == ratio_verdict(row["ratio"])
     # the table rounds the JSON values
     assert f"{row['values']['certain']:.2f}" == m[1]
+    if key == "swept":  # the paper's sampled sweep compared, the certified one beside it
+        assert f"{row['values']['possible_sampled']:.2f}" == m[2]
+        cont = re.search(rf"continuous φ: possible ({NUM})", cells[3])
+        assert cont and float(cont[1]) >= possible
 
 
 def test_quick_run_says_coarse_delta_in_its_rows(run):
