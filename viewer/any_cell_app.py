@@ -27,23 +27,10 @@ def once_summary(view: AnyCellView, note: str = "") -> str:
 
 def run_any_cell(cf: CellFile, args, port: int | None = None) -> int:
     """``multirobot view`` for any cell (args as :func:`viewer.app.run_from_args`)."""
-    from .ports import moved_note
+    from .ports import serve_or_once
 
     if getattr(args, "layers", None):
         raise ConfigError("--layers: covering layers are shown for the paper's cell only today")
     view = AnyCellView(cf, host=args.host, port=args.port if port is None else port,
                        pose=getattr(args, "pose", None))  # fmt: skip
-    got = view.server.get_port()
-    if args.port and got != args.port:
-        view.close()
-        raise ConfigError(f"--port {args.port}: in use; allowed: a free port, or 0 for any")
-    note = moved_note(args, got)
-    if args.once:
-        try:
-            print(once_summary(view, note))  # noqa: T201
-        finally:
-            view.close()
-        return 0
-    print(f"multirobot view: open {view.url}{note}  (Ctrl-C to stop)")  # noqa: T201
-    view.serve()
-    return 0
+    return serve_or_once(view, args, once_summary)

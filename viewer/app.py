@@ -38,7 +38,7 @@ def run_from_args(args, port: int | None = None) -> int:
     range_check); ``port``: the one :func:`commands.subcommands.server_port` checked."""
     from kinematics.scene_file import load_cell
 
-    from .ports import moved_note
+    from .ports import serve_or_once
 
     pose = getattr(args, "pose", None)
     cf = load_cell(args.scene, range_check=getattr(args, "range_check", True))
@@ -58,17 +58,4 @@ def run_from_args(args, port: int | None = None) -> int:
         )
     except KeyError as exc:  # unknown --pose name
         raise ConfigError(str(exc.args[0])) from None
-    got = view.server.get_port()
-    if args.port and got != args.port:  # taken between the check and the bind
-        view.close()
-        raise ConfigError(f"--port {args.port}: in use; allowed: a free port, or 0 for any")
-    note = moved_note(args, got)
-    if args.once:
-        try:
-            print(once_summary(view, note))  # noqa: T201
-        finally:
-            view.close()
-        return 0
-    print(f"multirobot view: open {view.url}{note}  (Ctrl-C to stop)")  # noqa: T201
-    view.serve()
-    return 0
+    return serve_or_once(view, args, once_summary)
