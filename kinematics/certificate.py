@@ -157,9 +157,34 @@ class _Store:
         return [c[order] for c in cols]
 
 
-def _group_eval(mb: MotionBounds, q: np.ndarray, which: np.ndarray):
+class CellBoundsLike(Protocol):
+    """Bounds that evaluate their own clearances (:class:`kinematics.cell_motion.CellBounds`):
+    ``w_all``, ``weights`` (G, dof), ``names`` (G,), and the two evaluations below."""
+
+    names: tuple[str, ...]
+    weights: np.ndarray
+
+    @property
+    def w_all(self) -> np.ndarray: ...
+
+    def check_all(self, q: np.ndarray) -> tuple: ...
+
+    def group_eval(self, q: np.ndarray, which: np.ndarray) -> tuple: ...
+
+
+def _check_all(mb, q: np.ndarray):
+    """(clearance (N,), min pair (N,), collide (N,), mask (N, W)) of every pair at q."""
+    if not isinstance(mb, MotionBounds):
+        return mb.check_all(q)
+    res = check_batch(mb.model, q, threads=1 if len(q) < SMALL_BATCH else None)
+    return res.clearance, res.min_pair, res.collide, res.mask
+
+
+def _group_eval(mb, q: np.ndarray, which: np.ndarray):
     """Clearances of the groups ``which`` (n, G) bool at q (n, 10): c (n, G) [m] (+inf
     where not evaluated), min pair (n, G) global, colliding-pair mask (n, W) global."""
+    if not isinstance(mb, MotionBounds):
+        return mb.group_eval(q, which)
     n, g_n = which.shape
     c = np.full((n, g_n), np.inf)
     pair = np.full((n, g_n), -1, dtype=np.int64)
@@ -183,7 +208,7 @@ def _group_eval(mb: MotionBounds, q: np.ndarray, which: np.ndarray):
 
 
 def certify(
-    mb: MotionBounds,
+    mb: MotionBounds | CellBoundsLike,
     path: MotionPath,
     n_pieces: int = 1,
     *,
@@ -198,7 +223,8 @@ def certify(
     """Prove a path free of collisions between its samples, or find where it is not.
 
     Args:
-        mb: :func:`motion_bounds` of the model.
+        mb: :func:`motion_bounds` of the paper's model, or
+            :func:`kinematics.cell_motion.cell_bounds` of any cell.
         path: the motion (a :class:`Trajectory`, or pieces such as planner edges).
         n_pieces: number of pieces of ``path``.
         margin: target bound [m] on any point's motion per initial step.
@@ -232,11 +258,11 @@ def certify(
             " raise the margin"
         )
     q = path.at(t, piece)
-    res = check_batch(mb.model, q, threads=1 if len(q) < SMALL_BATCH else None)
-    c = res.clearance - safety
+    clearance, min_pair, _, mask0 = _check_all(mb, q)
+    c = clearance - safety
     store = _Store()
     coll = c <= 0.0
-    store.add(piece, t, res.clearance, res.min_pair.astype(np.int64), coll, res.mask.copy())
+    store.add(piece, t, clearance, min_pair.astype(np.int64), coll, mask0.copy())
     lower = np.full(n_pieces, np.inf)
     dead = np.zeros(n_pieces, dtype=bool)
     if stop_at_collision:

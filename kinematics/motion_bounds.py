@@ -40,30 +40,47 @@ def box_tilt_radius(lo, hi, x0: float) -> float:
     return max(math.hypot(x + x0, z) for x in (lo[0], hi[0]) for z in (lo[2], hi[2]))
 
 
+def tripod_rates(tripod, turntable) -> tuple[float, float, float, float, float, float]:
+    """(L_z, L_ψ, L_θ, ρ_t, ρ_b, ρ_tt) [m per m or rad]: the tripod links' point-speed
+    bounds in frame 1 (:func:`kinematics.tripod.point_speed_bounds`), the tilt radii of the
+    tripod links (:func:`tripod_tilt_radius`), of the base edges (R + |x0|) and of the
+    turntable box (:func:`box_tilt_radius`)."""
+    try:
+        lz, lpsi, ltheta = (float(v) for v in point_speed_bounds(tripod))
+    except ValueError as exc:  # angle ranges reaching the undefined α of eq. (1)
+        raise ConfigError(f"tripod.psi/theta ranges: {exc}") from None
+    rho_t = tripod_tilt_radius(tripod)
+    rho_b = tripod.base_radius + abs(tripod.base_offset_x)
+    rho_tt = box_tilt_radius(*turntable.box_frame1(), tripod.base_offset_x)
+    return lz, lpsi, ltheta, rho_t, rho_b, rho_tt
+
+
+def serial_link_rates(serial) -> np.ndarray:
+    """(3, 6) [m per rad or m]: for serial link k (1..3), with S_k = s1 + .. + sk, bounds on
+    its points' motion per unit of (θ1, θ2, θ3, x_s, y_s, λ): θ1 turns it about A' (≤ S_k),
+    θ2 about B' (≤ S_k − s1), θ3 about C' (link 3 only, ≤ s3), λ about the vertical through
+    A' (horizontal distance ≤ S_k); x_s, y_s translate it (1 per m)."""
+    s = np.cumsum(serial.link_lengths)
+    return np.array([(s[k], s[k] - s[0], serial.link_lengths[2] if k == 2 else 0.0, 1, 1, s[k])
+                     for k in range(3)], dtype=np.float64)  # fmt: skip
+
+
 def body_weights(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     """Per body (model.body_names order): (w0 (B, 10), w1 (B, 10)) [m per m or rad]:
     bounds on how far any point of the body moves per unit change of each Q field, in
     frame 0 (w0) and, for the tripod side, in frame 1 (w1; frame 0 rows for the rest).
 
-    Tripod links: (L_z, L_ψ, L_θ) of :func:`kinematics.tripod.point_speed_bounds` in
-    frame 1 plus the tilt radius for φ; the base edges and the turntable move only with φ.
-    Serial link k (1..3), with S_k = s1 + .. + sk: θ1 turns it about A' (≤ S_k), θ2 about
-    B' (≤ S_k − s1), θ3 about C' (link 3 only, ≤ s3), λ about the vertical through A'
-    (horizontal distance ≤ S_k); x_s, y_s translate it (1 per m). Obstacles do not move.
+    Tripod links: (L_z, L_ψ, L_θ) plus the tilt radius for φ; the base edges and the
+    turntable move only with φ (:func:`tripod_rates`). Serial links:
+    :func:`serial_link_rates`. Obstacles do not move.
     """
-    tp, ss = scene.tripod, scene.serial
-    try:
-        lz, lpsi, ltheta = (float(v) for v in point_speed_bounds(tp))
-    except ValueError as exc:  # angle ranges reaching the undefined α of eq. (1)
-        raise ConfigError(f"tripod.psi/theta ranges: {exc}") from None
-    rho_t = tripod_tilt_radius(tp)
-    rho_b = tp.base_radius + abs(tp.base_offset_x)
-    rho_tt = box_tilt_radius(*scene.turntable.box_frame1(), tp.base_offset_x)
+    tp = scene.tripod
+    lz, lpsi, ltheta, rho_t, rho_b, rho_tt = tripod_rates(tp, scene.turntable)
     names = list(TRIPOD_LINKS) + list(SERIAL_LINKS) + ["turntable"]
     names += [f"obstacle:{b.name}" for b in scene.obstacles]
     w0 = np.zeros((len(names), N_Q))
     w1 = np.zeros((len(names), N_Q))
-    s = np.cumsum(ss.link_lengths)
+    serial = serial_link_rates(scene.serial)
     for b, name in enumerate(names):
         if name.startswith("base"):
             w0[b, 3] = rho_b
@@ -73,8 +90,7 @@ def body_weights(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         elif name == "turntable":
             w0[b, 3] = rho_tt
         elif name in SERIAL_LINKS:
-            k = SERIAL_LINKS.index(name)
-            w0[b, 4:10] = (s[k], s[k] - s[0], ss.link_lengths[2] if k == 2 else 0.0, 1, 1, s[k])
+            w0[b, 4:10] = serial[SERIAL_LINKS.index(name)]
             w1[b] = w0[b]
     return w0, w1
 

@@ -10,6 +10,7 @@ mount moves it in the cell.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,6 +59,17 @@ class PlanarArmRobot:
     def link_joint_paths(self) -> tuple[tuple[str, ...], ...]:
         base = ("x", "y", "lambda")
         return tuple(base + tuple(f"theta{j + 1}" for j in range(k + 1)) for k in range(_N_ARM))
+
+    def motion_weights(self, common: Collection[str] = ()) -> np.ndarray:
+        """(3, 6) [m per rad or m]: bound on how far any point of each link moves per unit
+        of each joint (:func:`kinematics.motion_bounds.serial_link_rates`, the paper cell's
+        bounds); joints in ``common`` (shared by both bodies of a pair: a serial chain
+        moves them together) count 0."""
+        from ..motion_bounds import serial_link_rates
+
+        w = serial_link_rates(self.params)
+        w[:, [k for k, j in enumerate(JOINT_NAMES) if j in common]] = 0.0
+        return w
 
     def link_segments(self, q) -> np.ndarray:
         """(N, 3, 2, 3) [m] capsule axes in the base frame (frame 0)."""

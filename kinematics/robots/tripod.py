@@ -13,6 +13,7 @@ a tripod is a closed chain, so joint paths alone cannot say which links share a 
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -111,6 +112,23 @@ class TripodRobot:
             shared = ", ".join(sorted(M._joints(a) & M._joints(b)))
             return "adjacent", f"share a joint ({shared})"
         return None
+
+    def motion_weights(self, common: Collection[str] = ()) -> np.ndarray:
+        """(n_links + 1, 4) [m per m or rad]: bound on how far any point of each link (then
+        the turntable) moves per unit of (z, ψ, θ, φ), over the joint ranges
+        (:func:`kinematics.motion_bounds.tripod_rates`, the paper cell's bounds). Joints in
+        ``common`` move the other body of a pair with it: only φ (at the root) can; the
+        platform links move relative to each other with z, ψ, θ (a closed chain)."""
+        from ..motion_bounds import tripod_rates
+
+        lz, lpsi, ltheta, rho_t, rho_b, rho_tt = tripod_rates(self.params, self.turntable)
+        tilt = 0.0 if "phi" in common else 1.0
+        rows = [
+            (0.0, 0.0, 0.0, tilt * rho_b) if n.startswith("base")
+            else (lz, lpsi, ltheta, tilt * rho_t) for n in self.link_names
+        ]  # fmt: skip
+        rows.append((0.0, 0.0, 0.0, tilt * rho_tt))
+        return np.array(rows, dtype=np.float64)
 
     def link_segments(self, q) -> np.ndarray:
         """(N, 10, 2, 3) [m] capsule axes in the base frame (frame 0)."""

@@ -44,7 +44,7 @@ import logging
 import math
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -252,6 +252,35 @@ class UrdfChain:
         f = self.frames(q)
         out = np.empty((f.shape[0], len(self.capsules), 2, 3))
         _segments_kernel(f, self.cap_body, self.cap_ends, out)
+        return out
+
+    def motion_weights(self, common: Collection[str] = ()) -> np.ndarray:
+        """(n_links, dof) [m per rad or m]: bound on how far any point of each link's capsule
+        axis moves per unit of each joint column, over the joint ranges.
+
+        Walking from the link's body to the root, ρ bounds the distance of the axis points
+        from the current body's frame origin (at the start: the farther axis end). A
+        revolute joint turns the points about an axis through that origin: ≤ ρ per rad; a
+        prismatic one moves them 1 per m; a mimic joint ×|multiplier|. Then ρ grows by the
+        joint origin's offset |t| and, for a prismatic joint, its largest |value| (the
+        triangle inequality). Joints in ``common`` (moving both bodies of a pair rigidly
+        together) count 0. The mount is fixed: the bound holds in the cell frame too.
+        """
+        lo, hi = self.limits()
+        out = np.zeros((len(self.capsules), len(self.joints)))
+        for c, b in enumerate(self.cap_body):
+            rho = float(np.linalg.norm(self.cap_ends[c], axis=1).max())
+            k = int(b)
+            while k >= 0:
+                i, m = int(self.qidx[k]), abs(float(self.mult[k]))
+                moving = self.jtype[k] != FIXED and i >= 0
+                if moving and self.body_joint[k] not in common:
+                    out[c, i] += m * (rho if self.jtype[k] == REVOLUTE else 1.0)
+                if moving and self.jtype[k] == PRISMATIC:
+                    ends = self.mult[k] * np.array([lo[i], hi[i]]) + self.offset[k]
+                    rho += float(np.abs(ends).max())
+                rho += float(np.linalg.norm(self.origin[k, :, 3]))
+                k = int(self.parent[k])
         return out
 
     def limits(self) -> tuple[np.ndarray, np.ndarray]:
