@@ -127,14 +127,21 @@ class CellBounds:
         return np.packbits(hit, axis=1, bitorder="little").view(np.uint64)
 
     def check_all(self, q: np.ndarray):
-        """(clearance (N,) [m], min pair (N,), collide (N,), mask (N, W)) over all pairs."""
-        c = self.clearances(q)
-        if c.shape[1] == 0:
-            n = len(c)
-            return np.full(n, np.inf), np.zeros(n, np.int64), np.zeros(n, bool), self._mask(c)
-        arg = c.argmin(axis=1)
-        cmin = c[np.arange(len(c)), arg]
-        return cmin, arg.astype(np.int64), cmin <= 0.0, self._mask(c)
+        """(clearance (N,) [m], min pair (N,), collide (N,), mask (N, W)) over all pairs:
+        :meth:`Cell.check` (the fast kernel), the colliding pairs of colliding rows from
+        :meth:`clearances`."""
+        q = np.ascontiguousarray(q, dtype=np.float64).reshape(-1, self.cell.dof)
+        n = len(q)
+        words = max(1, (self.n_pairs + 63) // 64)
+        mask = np.zeros((n, words), dtype=np.uint64)
+        if self.n_pairs == 0:
+            return np.full(n, np.inf), np.zeros(n, np.int64), np.zeros(n, bool), mask
+        res = self.cell.check(q)
+        cmin = np.asarray(res.clearance, dtype=np.float64)
+        hit = np.flatnonzero(cmin <= 0.0)
+        if hit.size:
+            mask[hit] = self._mask(self.clearances(q[hit]))
+        return cmin, np.asarray(res.min_pair, dtype=np.int64), cmin <= 0.0, mask
 
     def group_eval(self, q: np.ndarray, which: np.ndarray):
         """Clearances of the groups ``which`` (n, G) bool at q (n, dof): c (n, G) [m] (+inf

@@ -22,6 +22,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -148,13 +149,16 @@ def path_length(path: np.ndarray, w: np.ndarray) -> float:
     return float((np.abs(np.diff(path, axis=0)) @ w).sum())
 
 
-def timed(path: np.ndarray, w: np.ndarray, speed: float, name: str = "plan") -> Trajectory:
-    """Linear trajectory through ``path`` (M, 10) with no link point faster than
-    ``speed`` [m/s] (segment time = w·|Δq| / speed)."""
+def timed(
+    path: np.ndarray, w: np.ndarray, speed: float, name: str = "plan",
+    columns: tuple[str, ...] = ("z", "psi", "theta", "phi", "theta1", "theta2", "theta3"),
+) -> Trajectory:  # fmt: skip
+    """Linear trajectory through ``path`` (M, 10) (a cell's: (M, dof)) with no link point
+    faster than ``speed`` [m/s] (segment time = w·|Δq| / speed); ``columns``: the moving
+    fields (joints)."""
     seg = np.abs(np.diff(path, axis=0)) @ w / speed
     times = np.concatenate([[0.0], np.cumsum(np.maximum(seg, 1e-3))])
-    cols = ("z", "psi", "theta", "phi", "theta1", "theta2", "theta3")
-    return Trajectory(times, path, "linear", name, cols)
+    return Trajectory(times, path, "linear", name, columns)
 
 
 def _knn(x: np.ndarray, w: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -277,6 +281,59 @@ def plan(
         return PlanResult(path, path, length, length, True, 2, 1, n_samples,
                           time.perf_counter() - t0, timed(path, w, speed, name))  # fmt: skip
 
+    def sample(n: int) -> np.ndarray:
+        cand = np.tile(qs, (n, 1))
+        cand[:, :7] = rng.uniform(lo[:7], hi[:7], (n, 7))
+        return cand
+
+    found = roadmap(checker, qs, qg, sample, list(JOINTS), nodes=nodes, max_nodes=max_nodes,
+                    k=k, progress=progress)  # fmt: skip
+    if found is None:
+        return None
+    x, route, e1, s1 = found
+    n_edges += e1
+    n_samples += s1
+    raw = x[route]
+    path, e2, s2 = shortcut(checker, raw, rng, rounds=shortcut_rounds)
+    n_edges += e2
+    n_samples += s2
+    return PlanResult(
+        path=path, raw=raw, length=path_length(path, w), raw_length=path_length(raw, w),
+        straight_free=False, nodes=len(x), edges=n_edges, samples=n_samples,
+        seconds=time.perf_counter() - t0, trajectory=timed(path, w, speed, name),
+    )  # fmt: skip
+
+
+class _Checker(Protocol):
+    """What the roadmap and shortcutting need of an edge checker (:class:`EdgeChecker`,
+    :class:`kinematics.cell_planner.CellEdgeChecker`)."""
+
+    @property
+    def bounds(self) -> Any: ...
+
+    def nodes_ok(self, q: np.ndarray) -> np.ndarray: ...
+
+    def edges_ok(self, qa: np.ndarray, qb: np.ndarray) -> tuple[np.ndarray, int]: ...
+
+
+def roadmap(
+    checker: _Checker,
+    qs: np.ndarray,
+    qg: np.ndarray,
+    sample: Callable[[int], np.ndarray],
+    cols: list[int],
+    *,
+    nodes: int,
+    max_nodes: int,
+    k: int,
+    progress: Callable[[float, str], None] | None = None,
+) -> tuple[np.ndarray, list[int], int, int] | None:
+    """The PRM: valid nodes from ``sample(n)`` (n candidate configurations), each joined to
+    its k nearest in w·|Δq| over the moving columns ``cols``, edges certified in batches,
+    Dijkstra start (node 0) -> goal (node 1); nodes doubled until they connect. Returns
+    (nodes x, route, edges checked, samples) or None beyond ``max_nodes``."""
+    w = checker.bounds.w_all
+    n_edges = n_samples = 0
     x = np.stack([qs, qg])
     ei = np.zeros(0, dtype=np.int64)
     ej = np.zeros(0, dtype=np.int64)
@@ -289,8 +346,7 @@ def plan(
         new = []
         empty = 0
         while want > 0:
-            cand = np.tile(qs, (int(min(2e6, max(1024, 1.2 * want / rate))), 1))
-            cand[:, :7] = rng.uniform(lo[:7], hi[:7], (len(cand), 7))
+            cand = sample(int(min(2e6, max(1024, 1.2 * want / rate))))
             good = cand[checker.nodes_ok(cand)]
             rate = max(len(good) / len(cand), 1e-4)
             new.append(good[:want])
@@ -300,7 +356,7 @@ def plan(
                 log.warning("no valid configuration in the last %d samples", 10 * len(cand))
                 return None
         x = np.concatenate([x, *new])
-        a, b = _knn(x[:, :7], w[:7], k)
+        a, b = _knn(x[:, cols], w[cols], k)
         known = set(zip(ei.tolist(), ej.tolist()))
         fresh = np.array([(i, j) not in known for i, j in zip(a.tolist(), b.tolist())], dtype=bool)
         a, b = a[fresh], b[fresh]
@@ -318,18 +374,10 @@ def plan(
             if len(x) - 2 >= max_nodes:
                 return None
             target = min(2 * (len(x) - 2), max_nodes)
-    raw = x[route]
-    path, e2, s2 = shortcut(checker, raw, rng, rounds=shortcut_rounds)
-    n_edges += e2
-    n_samples += s2
-    return PlanResult(
-        path=path, raw=raw, length=path_length(path, w), raw_length=path_length(raw, w),
-        straight_free=False, nodes=len(x), edges=n_edges, samples=n_samples,
-        seconds=time.perf_counter() - t0, trajectory=timed(path, w, speed, name),
-    )  # fmt: skip
+    return x, route, n_edges, n_samples
 
 
-def _greedy(checker: EdgeChecker, path: np.ndarray) -> tuple[np.ndarray, int, int]:
+def _greedy(checker: _Checker, path: np.ndarray) -> tuple[np.ndarray, int, int]:
     """From each kept waypoint jump to the farthest one with a free straight edge (all
     candidates of a jump in one batch)."""
     n_edges = n_samples = 0
@@ -346,7 +394,7 @@ def _greedy(checker: EdgeChecker, path: np.ndarray) -> tuple[np.ndarray, int, in
 
 
 def shortcut(
-    checker: EdgeChecker, path: np.ndarray, rng: np.random.Generator, *, rounds: int = 40,
+    checker: _Checker, path: np.ndarray, rng: np.random.Generator, *, rounds: int = 40,
     candidates: int = 32,
 ) -> tuple[np.ndarray, int, int]:  # fmt: skip
     """Shorten a free polyline path (M, 10): greedily jump to the farthest waypoint whose

@@ -146,10 +146,12 @@ class Trajectory:
 
     Attributes:
         times: (K,) strictly increasing [s], K ≥ 2.
-        q: (K, 10) configurations at the waypoints, :data:`Q_FIELDS` order [m, rad].
+        q: (K, 10) configurations at the waypoints, :data:`Q_FIELDS` order [m, rad]; for
+            any cell (:mod:`kinematics.cell_trajectory`) (K, dof), the cell's joint order.
         interpolation: "linear" or "pchip".
         name: label (file stem by default).
-        columns: the fields the file gave per waypoint (the others are constant).
+        columns: the fields (a cell's joint names) the file gave per waypoint (the others
+            are constant).
     """
 
     times: np.ndarray
@@ -162,8 +164,10 @@ class Trajectory:
     def __post_init__(self) -> None:
         t = np.ascontiguousarray(self.times, dtype=np.float64)
         q = np.ascontiguousarray(self.q, dtype=np.float64)
-        if t.ndim != 1 or t.size < 2 or q.shape != (t.size, N_Q):
-            raise ConfigError(f"trajectory: need K ≥ 2 times and (K, {N_Q}) configurations")
+        if t.ndim != 1 or t.size < 2 or q.ndim != 2 or q.shape[0] != t.size or q.shape[1] < 1:
+            raise ConfigError(
+                f"trajectory: need K ≥ 2 times and (K, {N_Q}) configurations (a cell's: (K, dof))"
+            )
         if not (np.isfinite(t).all() and np.isfinite(q).all()):
             raise ConfigError("trajectory: times and configurations must be finite")
         if not (np.diff(t) > 0).all():
@@ -190,7 +194,7 @@ class Trajectory:
         """Configurations (N, 10) at times t (N,) [s], clamped to [t_1, t_K] (exact at the
         waypoints). ``piece`` is ignored (a trajectory is one piece, see :class:`MotionPath`)."""
         t = np.ascontiguousarray(np.asarray(t, dtype=np.float64).ravel())
-        out = np.empty((t.size, N_Q))
+        out = np.empty((t.size, self.q.shape[1]))
         with threads_for(t.size):
             _interp_kernel(self.times, self.q, self._slopes, t, self.interpolation == "pchip", out)
         return out

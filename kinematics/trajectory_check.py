@@ -156,7 +156,18 @@ def check_trajectory(
     validate_waypoints(scene, traj.times, traj.q, labels, traj.columns)
     mb = bounds or motion_bounds(CellModel.from_scene(scene))
     cert = certify(mb, traj, 1, margin=margin, floor=floor, safety=safety, progress=progress)
-    names = mb.model.pair_names()
+    limits = _limit_intervals(scene, traj, cert.t, time_tol, limit_step, tripod_limits,
+                              FLAG_NAMES)  # fmt: skip
+    return report(traj, cert, mb.model.pair_names(), limits, t0)
+
+
+def report(
+    traj: Trajectory, cert: Certificate, names: list[str], limits: list[LimitInterval],
+    t0: float,
+) -> TrajectoryReport:  # fmt: skip
+    """The report of a certificate of ``traj`` (one piece): collision events, near
+    contacts, the closest sample; ``names`` of the pairs, ``t0`` the start time
+    (``time.perf_counter``)."""
     t = cert.t
     status = cert.iv_status
     bad = status != PROVEN
@@ -190,7 +201,6 @@ def check_trajectory(
                 near.append(NearContact(float(lo), float(hi), float(cert.clearance[k]),
                                         names[cert.pair[k]]))  # fmt: skip
     i_min = int(np.argmin(cert.clearance))
-    limits = _limit_intervals(scene, traj, t, time_tol, limit_step, tripod_limits, FLAG_NAMES)
     return TrajectoryReport(
         trajectory=traj,
         certificate=cert,
