@@ -1,5 +1,6 @@
 """``multirobot trajectory {check,plan,view}``: the CLI edge of :mod:`kinematics.trajectory`
-and :mod:`kinematics.planner` (mm, degrees and seconds here; SI inside).
+and :mod:`kinematics.planner` for the paper's cell, :mod:`kinematics.cell_trajectory` and
+:mod:`kinematics.cell_planner` for any other cell (mm, degrees and seconds here; SI inside).
 
 Exit codes: 0 ok; 1 the trajectory collides or a collision cannot be excluded (a
 near-contact), or no path was found; 2 bad input.
@@ -25,10 +26,56 @@ def _scene(args):
     return load_scene(args.scene)
 
 
+def _other_cell(args):
+    """The scene as a :class:`~kinematics.scene_file.CellFile` if it is not the paper's
+    cell (then the any-cell path runs), else None (today's paper path, unchanged)."""
+    from kinematics.scene_file import load_cell
+
+    if args.scene is None:
+        return None
+    cf = load_cell(args.scene)
+    return None if cf.scene is not None else cf
+
+
+def _print_report(args, scene_name: str, rep) -> int:
+    if args.json:
+        d = {"file": str(args.file), "scene": scene_name, **rep.to_dict()}
+        print(json.dumps(d, indent=2, ensure_ascii=False))  # noqa: T201
+    else:
+        print("\n".join(report_lines(rep)))  # noqa: T201
+    return exit_code(rep)
+
+
+def _floor_ok(args) -> None:
+    from kinematics.params import ConfigError
+
+    if args.floor_mm > args.margin_mm:
+        raise ConfigError(
+            f"--floor-mm {args.floor_mm:g}: must be <= --margin-mm ({args.margin_mm:g} mm)"
+        )
+
+
+def run_cell_check(args, cf) -> int:
+    """``trajectory check`` on any cell (:mod:`kinematics.cell_trajectory`)."""
+    from kinematics.cell_trajectory import check_cell_trajectory, load_cell_trajectory
+
+    traj = load_cell_trajectory(args.file, cf)
+    _floor_ok(args)
+    bar = _progress(f"check {traj.name}", args.quiet or args.json)
+    try:
+        rep = check_cell_trajectory(cf, traj, margin=args.margin_mm * MM,
+                                    floor=args.floor_mm * MM, safety=args.safety_mm * MM,
+                                    progress=bar)  # fmt: skip
+    finally:
+        bar.close()
+    return _print_report(args, cf.name, rep)
+
+
 def _add_common(p: argparse.ArgumentParser) -> None:
     # no --no-range-check here: the certificate's motion bounds hold over the scene's
     # ranges only (widen them in a scene file to study a motion beyond them)
-    p.add_argument("--scene", default=None, help="scene TOML file (default: the paper's scene)")
+    p.add_argument("--scene", default=None,
+                   help="scene TOML file, any cell (default: the paper's scene)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -67,6 +114,9 @@ def run_check(args) -> int:
     from kinematics.trajectory import load_trajectory
     from kinematics.trajectory_check import check_trajectory
 
+    cf = _other_cell(args)
+    if cf is not None:
+        return run_cell_check(args, cf)
     scene = _scene(args)
     traj = load_trajectory(args.file, scene)
     if args.floor_mm > args.margin_mm:
@@ -79,12 +129,7 @@ def run_check(args) -> int:
                                safety=args.safety_mm * MM, progress=bar)  # fmt: skip
     finally:
         bar.close()
-    if args.json:
-        d = {"file": str(args.file), "scene": scene.name, **rep.to_dict()}
-        print(json.dumps(d, indent=2, ensure_ascii=False))  # noqa: T201
-    else:
-        print("\n".join(report_lines(rep)))  # noqa: T201
-    return exit_code(rep)
+    return _print_report(args, scene.name, rep)
 
 
 def parse_pose(
@@ -136,6 +181,9 @@ def run_plan(args) -> int:
     from kinematics.trajectory import load_trajectory, save_trajectory
     from kinematics.trajectory_check import check_trajectory
 
+    cf = _other_cell(args)
+    if cf is not None:
+        return run_cell_plan(args, cf)
     scene = _scene(args)
     start = parse_pose(scene, args.start_pose, args.start, "start")
     goal = parse_pose(scene, args.goal_pose, args.goal, "goal")
@@ -151,14 +199,98 @@ def run_plan(args) -> int:
         )  # fmt: skip
     finally:
         bar.close()
-    out: dict = {"scene": scene.name, "found": res is not None}
+    return _plan_output(
+        args,
+        scene.name,
+        res,
+        lambda path: check_trajectory(scene, load_trajectory(path, scene)),
+        lambda traj, comment: save_trajectory(traj, args.out, comment=comment),
+    )
+
+
+def parse_cell_pose(cf, base_name: str | None, items: list[str] | None, which: str):
+    """A joint vector (dof,) SI of any cell: the named pose (default: the scene's [pose])
+    with ``robot.joint_deg=VALUE`` overrides; finite and within the joint ranges
+    (ConfigError naming ``--<which> KEY``, its unit and range)."""
+    import numpy as np
+
+    from kinematics.cell_trajectory import joint_keys
+    from kinematics.params import ConfigError
+
+    q = np.array(cf.pose, dtype=np.float64)
+    if base_name:
+        try:
+            q = np.array(cf.pose_named(base_name).q, dtype=np.float64)
+        except ConfigError as exc:
+            raise ConfigError(f"--{which}-pose: {exc}") from None
+    keys = joint_keys(cf)
+    for item in ",".join(items or []).split(","):
+        if not item.strip():
+            continue
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        if not eq or key not in keys:
+            raise ConfigError(
+                f"--{which}: {item.strip()!r}: expected KEY=VALUE with KEY one of {list(keys)}"
+            )
+        try:
+            v = float(value)
+        except ValueError:
+            raise ConfigError(f"--{which}: {key} = {value.strip()!r} is not a number") from None
+        k, f, u = keys[key]
+        if not math.isfinite(v):
+            raise ConfigError(f"--{which}: {key} = {v} {u}: must be a finite number")
+        j = cf.cell.joints[k]
+        if not j.lower - 1e-9 <= v * f <= j.upper + 1e-9:
+            raise ConfigError(
+                f"--{which} {key} = {v:g} {u}: outside the joint's range "
+                f"[{j.lower / f:g}, {j.upper / f:g}] {u}"
+            )
+        q[k] = v * f
+    return q
+
+
+def run_cell_plan(args, cf) -> int:
+    """``trajectory plan`` on any cell (:func:`kinematics.cell_planner.plan_cell`)."""
+    from kinematics.cell_planner import plan_cell
+    from kinematics.cell_trajectory import (
+        check_cell_trajectory,
+        load_cell_trajectory,
+        save_cell_trajectory,
+    )
+    from kinematics.params import ConfigError
+
+    start = parse_cell_pose(cf, args.start_pose, args.start, "start")
+    goal = parse_cell_pose(cf, args.goal_pose, args.goal, "goal")
+    if args.max_nodes < args.nodes:
+        raise ConfigError(f"--max-nodes {args.max_nodes}: must be >= --nodes ({args.nodes})")
+    bar = _progress("plan", args.quiet or args.json)
+    try:
+        res = plan_cell(
+            cf, start, goal, seed=args.seed, nodes=args.nodes, max_nodes=args.max_nodes,
+            margin=args.margin_mm * MM, safety=args.safety_mm * MM,
+            speed=args.speed_mm_s * MM, progress=bar,
+            name=f"{args.start_pose or 'start'} -> {args.goal_pose or 'goal'}",
+        )  # fmt: skip
+    finally:
+        bar.close()
+    return _plan_output(args, cf.name, res, lambda path: check_cell_trajectory(
+        cf, load_cell_trajectory(path, cf)), lambda traj, comment: save_cell_trajectory(
+        cf, traj, args.out, comment=comment))  # fmt: skip
+
+
+def _plan_output(args, scene_name: str, res, recheck, save) -> int:
+    """Write, re-check and report a plan (``recheck(path)`` -> report, ``save(traj,
+    comment)`` -> path); exit 0 if proven free within the limits, 1 otherwise."""
+    out: dict = {"scene": scene_name, "found": res is not None}
+    rep = None
     if res is not None:
         comment = (
             f"planned by multirobot trajectory plan (seed {args.seed}): {res.nodes} nodes, "
             f"{res.edges} edges checked, clearance > {args.safety_mm:g} mm"
         )
-        path = save_trajectory(res.trajectory, args.out, comment=comment)
-        rep = check_trajectory(scene, load_trajectory(path, scene))
+        path = save(res.trajectory, comment)
+        rep = recheck(path)
         out.update({
             "file": str(path), "straight_line_free": res.straight_free, "nodes": res.nodes,
             "edges_checked": res.edges, "samples": res.samples, "seconds": res.seconds,
@@ -171,6 +303,7 @@ def run_plan(args) -> int:
     elif res is None:
         print(f"no path found with up to {args.max_nodes} roadmap nodes")  # noqa: T201
     else:
+        proof = "proven free" if rep.proven_free else "NOT proven"
         lines = [
             "straight motion is free" if res.straight_free else "straight motion collides",
             f"roadmap: {res.nodes} nodes, {res.edges} edges checked ({res.samples} samples), "
@@ -178,14 +311,39 @@ def run_plan(args) -> int:
             f"path: {len(res.raw)} -> {len(res.path)} waypoints after shortcutting, length "
             f"(link-point travel bound) {res.raw_length / MM:.1f} -> {res.length / MM:.1f} mm, "
             f"{res.trajectory.duration:.3g} s at ≤ {args.speed_mm_s:g} mm/s",
-            f"wrote {path}; re-check: " + ("proven free" if rep.proven_free else "NOT proven")
-            + f", minimum clearance {rep.min_clearance / MM:.3f} mm (certified ≥ "
+            f"wrote {out['file']}; re-check: {proof}, minimum clearance "
+            f"{rep.min_clearance / MM:.3f} mm (certified ≥ "
             f"{rep.lower_bound / MM:.3f} mm)",
         ]  # fmt: skip
         print("\n".join(lines))  # noqa: T201
-    if res is None:
+    if res is None or rep is None:
         return 1
     return 0 if rep.proven_free and not rep.limit_violations else 1
+
+
+def run_cell_view(args, cf, port: int) -> int:
+    """``trajectory view`` on any cell: the trajectory is checked and the any-cell viewer
+    (:class:`viewer.any_cell.AnyCellView`) shows the pose at its first collision (or t = 0)."""
+    from kinematics.cell_trajectory import check_cell_trajectory, load_cell_trajectory
+    from viewer.any_cell import AnyCellView
+    from viewer.ports import moved_note
+
+    traj = load_cell_trajectory(args.file, cf)
+    rep = check_cell_trajectory(cf, traj)
+    t = rep.first_collision.first if rep.first_collision else float(traj.times[0])
+    view = AnyCellView(cf, host=args.host, port=port)
+    try:
+        note = moved_note(args, view.server.get_port())
+        s = view.set_q(traj.at([t])[0])
+        head = f"multirobot trajectory view: {view.url}{note} (pose at t = {t:.7g} s)"
+        if args.once:
+            print("\n".join([head, *report_lines(rep), s.text(cf)]))  # noqa: T201
+            return 0
+        print(f"{head}  (Ctrl-C to stop)")  # noqa: T201
+        view.serve()
+    finally:
+        view.close()
+    return 0
 
 
 def run_view(args) -> int:
@@ -194,6 +352,9 @@ def run_view(args) -> int:
     from .subcommands import server_port
 
     port = server_port(args)  # before importing viser and compiling anything
+    cf = _other_cell(args)
+    if cf is not None:
+        return run_cell_view(args, cf, port)
     from viewer.cell_view import CellView
 
     view = CellView(args.scene, host=args.host, port=port, background_layers=not args.once)
@@ -216,7 +377,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add ``trajectory`` with its actions check / plan / view."""
     from .subcommands import add_server_arguments
 
-    p = sub.add_parser("trajectory", help="check, plan or play trajectories of both robots")
+    p = sub.add_parser(
+        "trajectory", help="check, plan or play trajectories of all robots of a cell"
+    )
     acts = p.add_subparsers(dest="action", required=True)
 
     c = acts.add_parser("check", help="certified interference check and tripod limits of a "
@@ -249,7 +412,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     v = acts.add_parser("view", help="play a trajectory in the 3-D viewer")
     v.add_argument("file", help="trajectory file (.toml or .csv)")
-    v.add_argument("--scene", default=None, help="scene TOML file (default: the paper's scene)")
+    v.add_argument("--scene", default=None,
+                   help="scene TOML file, any cell (default: the paper's scene)")  # fmt: skip
     add_server_arguments(v)
     v.add_argument(
         "--once", action="store_true",
