@@ -303,6 +303,7 @@ def _plan_output(args, scene_name: str, res, recheck, save) -> int:
     elif res is None:
         print(f"no path found with up to {args.max_nodes} roadmap nodes")  # noqa: T201
     else:
+        assert rep is not None
         proof = "proven free" if rep.proven_free else "NOT proven"
         lines = [
             "straight motion is free" if res.straight_free else "straight motion collides",

@@ -15,13 +15,31 @@ the largest weights and the smallest clearance of its pairs.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
+from typing import Protocol, cast
 
 import numpy as np
 
 from .cell import Cell
+from .params import ConfigError
 
 _CHUNK = 8192  # configurations per pair_clearances call (memory: chunk × pairs × 8 bytes)
+
+
+class MovingKind(Protocol):
+    """A robot kind with motion bounds (every kind of :mod:`kinematics.robots`)."""
+
+    def motion_weights(self, common: Collection[str] = ()) -> np.ndarray:
+        """(n_links + n_boxes, dof) [m per unit of each joint]: bound on how far any point
+        of each link (then each moving box) moves; joints in ``common`` count 0."""
+        ...
+
+
+def _weights(robot, common: Collection[str] = ()) -> np.ndarray:
+    if not hasattr(robot, "motion_weights"):
+        raise ConfigError(f"robots[{robot.name}]: its kind has no motion bounds (motion_weights)")
+    return cast(MovingKind, robot).motion_weights(common)
 
 
 def _common_prefix(a: tuple[str, ...], b: tuple[str, ...]) -> tuple[str, ...]:
@@ -50,7 +68,7 @@ def cell_pair_weights(cell: Cell) -> tuple[np.ndarray, list[str]]:
     (P,) group names)."""
     refs = _body_refs(cell)
     offsets = np.cumsum([0] + [len(r.joints) for r in cell.robots])
-    own = [r.motion_weights() for r in cell.robots]
+    own = [_weights(r) for r in cell.robots]
     caps = [p for p in cell.pairs.checked if p.kind == "capsule-capsule"]
     boxes = [p for p in cell.pairs.checked if p.kind == "capsule-box"]
     out = np.zeros((len(caps) + len(boxes), cell.dof))
@@ -60,7 +78,7 @@ def cell_pair_weights(cell: Cell) -> tuple[np.ndarray, list[str]]:
         ends = [x for x in (ra, rb) if x is not None]
         if ra is not None and rb is not None and ra[0] == rb[0]:
             r_i = ra[0]
-            w = cell.robots[r_i].motion_weights(_common_prefix(ra[2], rb[2]))
+            w = _weights(cell.robots[r_i], _common_prefix(ra[2], rb[2]))
             out[k, offsets[r_i] : offsets[r_i + 1]] = w[ra[1]] + w[rb[1]]
         else:
             for r_i, row, _ in ends:

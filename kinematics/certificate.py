@@ -161,8 +161,11 @@ class CellBoundsLike(Protocol):
     """Bounds that evaluate their own clearances (:class:`kinematics.cell_motion.CellBounds`):
     ``w_all``, ``weights`` (G, dof), ``names`` (G,), and the two evaluations below."""
 
-    names: tuple[str, ...]
-    weights: np.ndarray
+    @property
+    def names(self) -> tuple[str, ...]: ...
+
+    @property
+    def weights(self) -> np.ndarray: ...
 
     @property
     def w_all(self) -> np.ndarray: ...

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import SERIAL_LINKS, TRIPOD_LINKS, CellModel
-from .params import N_Q, ConfigError, Scene
+from .params import N_Q, ConfigError, Scene, SerialParams, TripodParams, TurntableParams
 from .tripod import point_speed_bounds
 
 
@@ -40,7 +40,9 @@ def box_tilt_radius(lo, hi, x0: float) -> float:
     return max(math.hypot(x + x0, z) for x in (lo[0], hi[0]) for z in (lo[2], hi[2]))
 
 
-def tripod_rates(tripod, turntable) -> tuple[float, float, float, float, float, float]:
+def tripod_rates(
+    tripod: TripodParams, turntable: TurntableParams
+) -> tuple[float, float, float, float, float, float]:
     """(L_z, L_ψ, L_θ, ρ_t, ρ_b, ρ_tt) [m per m or rad]: the tripod links' point-speed
     bounds in frame 1 (:func:`kinematics.tripod.point_speed_bounds`), the tilt radii of the
     tripod links (:func:`tripod_tilt_radius`), of the base edges (R + |x0|) and of the
@@ -55,7 +57,7 @@ def tripod_rates(tripod, turntable) -> tuple[float, float, float, float, float, 
     return lz, lpsi, ltheta, rho_t, rho_b, rho_tt
 
 
-def serial_link_rates(serial) -> np.ndarray:
+def serial_link_rates(serial: SerialParams) -> np.ndarray:
     """(3, 6) [m per rad or m]: for serial link k (1..3), with S_k = s1 + .. + sk, bounds on
     its points' motion per unit of (θ1, θ2, θ3, x_s, y_s, λ): θ1 turns it about A' (≤ S_k),
     θ2 about B' (≤ S_k − s1), θ3 about C' (link 3 only, ≤ s3), λ about the vertical through
