@@ -323,26 +323,29 @@ def _plan_output(args, scene_name: str, res, recheck, save) -> int:
 
 
 def run_cell_view(args, cf, port: int) -> int:
-    """``trajectory view`` on any cell: the trajectory is checked and the any-cell viewer
-    (:class:`viewer.any_cell.AnyCellView`) shows the pose at its first collision (or t = 0)."""
+    """``trajectory view`` on any cell: the trajectory is checked and played in the any-cell
+    viewer (:class:`viewer.any_cell_player.CellPlayer`), starting at its first collision (or
+    its start)."""
     from kinematics.cell_trajectory import check_cell_trajectory, load_cell_trajectory
     from viewer.any_cell import AnyCellView
+    from viewer.any_cell_player import CellPlayer
     from viewer.ports import moved_note
 
     traj = load_cell_trajectory(args.file, cf)
     rep = check_cell_trajectory(cf, traj)
-    t = rep.first_collision.first if rep.first_collision else float(traj.times[0])
     view = AnyCellView(cf, host=args.host, port=port)
+    player = CellPlayer(view, rep)
     try:
         note = moved_note(args, view.server.get_port())
-        s = view.set_q(traj.at([t])[0])
-        head = f"multirobot trajectory view: {view.url}{note} (pose at t = {t:.7g} s)"
+        s = player.seek_first_collision()
+        head = f"multirobot trajectory view: {view.url}{note} (pose at t = {player.t:.7g} s)"
         if args.once:
             print("\n".join([head, *report_lines(rep), s.text(cf)]))  # noqa: T201
             return 0
         print(f"{head}  (Ctrl-C to stop)")  # noqa: T201
         view.serve()
     finally:
+        player.close()
         view.close()
     return 0
 

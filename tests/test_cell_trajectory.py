@@ -222,3 +222,25 @@ def test_cli_view_once(capsys):
     assert main(["trajectory", "view", REACH, "--scene", UR5, "--once", "--port", "0"]) == 0
     out = capsys.readouterr().out
     assert "COLLISION at t =" in out and "pose at t = 1.46" in out
+
+
+def test_player_poses_the_cell_at_the_slider_time(ur5):
+    from viewer.any_cell import AnyCellView
+    from viewer.any_cell_player import CellPlayer
+
+    rep = check_cell_trajectory(ur5, load_cell_trajectory(REACH, ur5))
+    view = AnyCellView(ur5, port=0, urdf_meshes=False)
+    player = CellPlayer(view, rep)
+    try:
+        s = player.seek(0.5)
+        np.testing.assert_array_equal(view.q, rep.trajectory.at([0.5])[0])
+        assert not s.collides and player.slider.value == 0.5
+        s = player.seek_first_collision()
+        assert s.collides and player.t == rep.first_collision.first
+        assert player.seek(99.0) is not None and player.t == rep.trajectory.times[-1]
+        player.toggle()  # at the end: restarts from the beginning
+        assert player.t == rep.trajectory.times[0]
+        player.toggle()
+    finally:
+        player.close()
+        view.close()
