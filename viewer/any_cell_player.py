@@ -54,7 +54,7 @@ class CellPlayer:
     def seek(self, t: float):
         """Pose the cell at time t [s] (clamped); returns the view's summary."""
         s = self._to(t)
-        self.slider.value = self.t
+        self.slider.value = self.t  # type: ignore[misc]  # viser setter typing
         return s
 
     def seek_first_collision(self):
