@@ -17,7 +17,10 @@ from viewer.trajectory_text import report_lines
 
 from .cli import integer, number
 
-_PLAN_HELP = "KEY=VALUE[,KEY=VALUE...] in file columns, e.g. z_mm=300,theta1_deg=45"
+_PLAN_HELP = (
+    "KEY=VALUE[,KEY=VALUE...] in file columns, e.g. z_mm=300,theta1_deg=45 (another cell: "
+    "its pose keys, e.g. ur5.elbow_joint_deg=30)"
+)
 
 
 def _scene(args):
