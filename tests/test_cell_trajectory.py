@@ -244,3 +244,21 @@ def test_player_poses_the_cell_at_the_slider_time(ur5):
     finally:
         player.close()
         view.close()
+
+
+def test_tripod_limits_of_a_tripod_robot_are_reported(ur5, tmp_path):
+    """The tripod of tripod_ur5 rises beyond its legs' reach: the limit interval starts where
+    the legs' lengths (tripod_limits at dense samples) first break a limit."""
+    from kinematics.limits import tripod_limits
+
+    path = _write(tmp_path, "schema_version = 2\n[[waypoints]]\nt_s = 0\ntripod.z_mm = 500\n"
+                  "[[waypoints]]\nt_s = 1\ntripod.z_mm = 700\n")  # fmt: skip
+    traj = load_cell_trajectory(path, ur5)
+    rep = check_cell_trajectory(ur5, traj)
+    assert rep.limit_violations
+    v = rep.limit_violations[0]
+    assert v.detail and all(d.startswith("tripod: ") for d in v.detail)
+    t = np.linspace(0, 1, 20001)
+    ok = tripod_limits(ur5.cell.robots[0].params, traj.at(t)[:, :4]).ok
+    first_bad = t[np.argmax(~ok)]
+    assert abs(v.t0 - first_bad) <= 1e-4

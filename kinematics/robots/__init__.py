@@ -9,7 +9,10 @@ planar arm) describes
   robot's base and the link (:attr:`RobotKind.link_joint_paths`: what the pair table of
   :mod:`kinematics.pairs` needs to find adjacent and rigidly connected links);
 * :meth:`RobotKind.link_segments` — the capsules' axis segments for a batch of joint vectors
-  q (N, dof) as an array (N, n_links, 2, 3) float64 [m] in the robot's base frame.
+  q (N, dof) as an array (N, n_links, 2, 3) float64 [m] in the robot's base frame;
+* ``motion_weights(common)`` — (n_links + n_boxes, dof) bounds on how far any point of a
+  link (then a moving box) moves per unit of each joint, joints in ``common`` not counted:
+  the Lipschitz weights of the certified motion check (:mod:`kinematics.cell_motion`).
 
 Interval link segments over boxes of joint values need :mod:`coverings.interval`, which
 ``kinematics`` must not import: they are functions of the coverings package with the
