@@ -6,10 +6,10 @@ Each part is written to a temporary name and renamed, so an interrupted run leav
 whole parts; a rerun reads the keys present and computes the other points (resumable).
 Parts carry the spec hash in their Parquet metadata; reading checks it.
 
-One run at a time: a run holds ``sweep.lock`` (created with ``O_CREAT | O_EXCL``, holding
-its pid and host) from before it reads the store to its end (:class:`StoreLock`). A second
-run on the same store is refused with a message naming the first; a lock left by a run
-that died (its pid gone on this host) is stale and taken over.
+One run at a time: a run holds an exclusive ``flock`` on ``sweep.lock`` from before it
+reads the store to its end (:class:`StoreLock`); the operating system releases it when the
+run ends, however it ends, so a lock is never stale. A second run on the same store is
+refused with a message naming the first (its pid and host, written into the file).
 """
 
 from __future__ import annotations
@@ -42,93 +42,78 @@ class StoreError(SpecError):
 LOCK_NAME = "sweep.lock"
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # exists, owned by someone else
-        return True
-    return True
-
-
 class StoreLock:
     """``with StoreLock(store_dir):`` — this process is the only run on the store.
 
-    The lock file ``<store>/sweep.lock`` is created atomically (``O_CREAT | O_EXCL``) with
-    JSON ``{"pid", "host", "since_utc"}`` and removed on exit. If it exists, its run is
-    asked after: a pid that is gone on this host makes it stale (taken over, with a
-    warning); otherwise :class:`StoreError` names the other run (a lock from another host
-    cannot be checked: delete it by hand if no run is left)."""
+    An exclusive, non-blocking ``fcntl.flock`` on ``<store>/sweep.lock`` (created if
+    missing, never deleted: removing it would let a run lock a file that another run
+    has just replaced). The holder writes JSON ``{"pid", "host", "since_utc"}`` into it
+    for the message another run gives, and empties it on exit. The kernel drops the lock
+    when the holder's process dies (killed, crashed): the next run takes it, with a warning
+    naming the run whose record it finds. A second ``StoreLock`` in the same process is
+    refused too (flock locks belong to the open file, not the process)."""
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         self.file = self.path / LOCK_NAME
-        self._held = False
+        self._fd: int | None = None
 
     def __enter__(self) -> StoreLock:
-        self.path.mkdir(parents=True, exist_ok=True)
-        host = socket.gethostname()
-        me = {
-            "pid": os.getpid(),
-            "host": host,
-            "since_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        }
-        for _ in range(3):
-            try:
-                fd = os.open(self.file, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                self._check_other(host)
-                continue  # a stale lock was removed: try again
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                json.dump(me, f)
-            self._held = True
-            return self
-        raise StoreError(f"{self.path}: cannot take the lock {self.file} (it keeps reappearing)")
+        import fcntl
 
-    def _check_other(self, host: str) -> None:
-        """Raise StoreError if the lock's run may be alive; remove a stale lock."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.file, os.O_RDWR | os.O_CREAT, 0o644)
         try:
-            text = self.file.read_text(encoding="utf-8")
-        except FileNotFoundError:  # released meanwhile
-            return
-        try:
-            other = json.loads(text)
-            pid = int(other["pid"])
-            other_host = str(other.get("host", ""))
-        except (ValueError, KeyError, TypeError):
-            other, pid, other_host = {}, -1, host  # unreadable: half written, or damaged
-            if time.time() - self.file.stat().st_mtime < 10.0:  # being written right now
-                raise StoreError(
-                    f"{self.path}: another `multirobot sweep` is starting on this store "
-                    f"(lock {self.file}); wait for it to finish"
-                ) from None
-        if other_host == host and pid > 0 and not _pid_alive(pid):
-            pass  # stale: its run is gone
-        elif other_host == host and pid < 0:
-            pass  # damaged and old: stale
-        else:
-            where = f"pid {pid}" + (f" on {other_host}" if other_host != host else "")
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            other = _read_record(self.file)
+            host = socket.gethostname()
+            where = f"pid {other.get('pid', '?')}"
+            if other.get("host", host) != host:
+                where += f" on {other['host']}"
             raise StoreError(
                 f"{self.path}: in use by another `multirobot sweep` ({where}, since "
                 f"{other.get('since_utc', '?')}); two runs on one store would compute the "
-                f"same points twice. Wait for it, use another --out, or delete {self.file} "
-                "if that run is gone"
-            )
-        try:  # remove it only if it is still the stale one we read
-            if self.file.read_text(encoding="utf-8") == text:
-                self.file.unlink()
-                log.warning("%s: removed the stale lock of pid %s (gone)", self.path, pid)
-        except FileNotFoundError:
-            pass
+                "same points twice. Wait for it or use another --out"
+            ) from None
+        except BaseException:
+            os.close(fd)
+            raise
+        left = _read_record(self.file)
+        if left:
+            log.warning(
+                "%s: took over the stale lock of pid %s on %s (since %s): that run ended "
+                "without finishing",
+                self.path, left.get("pid", "?"), left.get("host", "?"), left.get("since_utc", "?"),
+            )  # fmt: skip
+        me = {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "since_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        }
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, json.dumps(me).encode(), 0)
+        self._fd = fd
+        return self
 
     def __exit__(self, *exc) -> None:
-        if self._held:
-            self._held = False
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
             try:
-                self.file.unlink()
-            except FileNotFoundError:  # pragma: no cover - removed by hand
-                pass
+                os.ftruncate(fd, 0)  # released normally: nothing stale left
+            finally:
+                os.close(fd)  # drops the flock
+
+
+def _read_record(file: Path) -> dict:
+    """The holder's record in a lock file ({} if empty or unreadable)."""
+    try:
+        text = file.read_text(encoding="utf-8")
+        out = json.loads(text) if text.strip() else {}
+    except (OSError, ValueError):
+        return {}
+    return out if isinstance(out, dict) else {}
 
 
 def arrow_schema(spec: SweepSpec) -> pa.Schema:

@@ -369,13 +369,14 @@ def test_a_second_run_on_a_store_in_use_is_refused(spec, tmp_path, capsys):
     finally:
         holder.stdin.close()
         holder.wait(30)
-    assert holder.returncode == 0 and not (store / LOCK_NAME).exists()  # released
+    assert holder.returncode == 0 and (store / LOCK_NAME).read_text() == ""  # released
     with StoreLock(store), pytest.raises(StoreError, match=f"pid {os.getpid()}"):
         with StoreLock(store):  # the same process twice: refused as well
             pass
 
 
 def test_a_stale_lock_is_taken_over(spec, reference, tmp_path, caplog):
+    """A lock file whose run is gone (its record left, no flock held) is taken over."""
     from sweep.store import LOCK_NAME
 
     gone = subprocess.Popen([sys.executable, "-c", "pass"])
@@ -389,4 +390,56 @@ def test_a_stale_lock_is_taken_over(spec, reference, tmp_path, caplog):
     with make_executor("synchronous") as ex:
         res = run_sweep(spec, store, ex, progress=False)
     assert res.computed == 16 and rows(read_table(store)) == reference
-    assert "stale lock" in caplog.text and not (store / LOCK_NAME).exists()
+    assert "stale lock" in caplog.text and f"pid {gone.pid}" in caplog.text
+    assert (store / LOCK_NAME).read_text() == ""
+
+
+_HOLD = (
+    "import sys\nfrom sweep.store import StoreError, StoreLock\n"
+    "try:\n    lock = StoreLock(sys.argv[1]).__enter__()\n"
+    "except StoreError:\n    print('refused', flush=True); sys.exit(0)\n"
+    "print('locked', flush=True); sys.stdin.read(); lock.__exit__(None, None, None)"
+)
+
+
+def test_the_lock_of_a_killed_run_is_released_by_the_system(tmp_path, caplog):
+    """A run killed with SIGKILL cannot clean up: the kernel drops its flock, the next run
+    takes the store (warning that the previous one did not finish)."""
+    from sweep.store import StoreLock
+
+    store = tmp_path / "s"
+    holder = subprocess.Popen([sys.executable, "-c", _HOLD, str(store)], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True, env=ENV)  # fmt: skip
+    assert holder.stdout.readline().strip() == "locked"
+    with pytest.raises(StoreError, match=f"pid {holder.pid}"):
+        with StoreLock(store):
+            pass
+    holder.kill()
+    holder.wait(30)
+    with StoreLock(store):
+        pass
+    assert "stale lock" in caplog.text and f"pid {holder.pid}" in caplog.text
+
+
+def test_racing_runs_on_a_stale_lock_get_it_once(tmp_path):
+    """Six runs started together on a store whose lock file names a dead run: exactly
+    one takes the lock, the others are refused (the O_EXCL + remove-stale scheme could let
+    two through)."""
+    from sweep.store import LOCK_NAME
+
+    store = tmp_path / "s"
+    store.mkdir()
+    (store / LOCK_NAME).write_text(json.dumps({"pid": 2**22 + 7, "host": "gone"}))
+    procs = [
+        subprocess.Popen([sys.executable, "-c", _HOLD, str(store)], stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, text=True, env=ENV)  # fmt: skip
+        for _ in range(6)
+    ]
+    try:
+        said = sorted(p.stdout.readline().strip() for p in procs)
+    finally:
+        for p in procs:
+            p.stdin.close()
+            p.wait(30)
+    assert said == ["locked"] + ["refused"] * 5
+    assert (store / LOCK_NAME).read_text() == ""
