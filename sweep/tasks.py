@@ -122,15 +122,25 @@ def layer_needs(spec: SweepSpec) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return tuple(sorted(tri)), tuple(sorted(ser))
 
 
+def layer_tables(names: tuple[str, ...]) -> tuple[str, ...]:
+    """The scene tables (groups) the named layers depend on, in the order
+    :data:`coverings.store.LAYERS` gives them (the one place that says so)."""
+    from coverings.store import LAYERS
+
+    out: list[str] = []
+    for n in names:
+        out += [t for t in LAYERS[n][1] if t not in out]
+    return tuple(out)
+
+
 def resource_keys(spec: SweepSpec, scene: Scene) -> dict[str, str]:
     """{"tripod" | "serial": key} of the coverings a point needs: the key is the hash of the
-    scene parameters those layers depend on plus the layer names."""
-    tri, ser = layer_needs(spec)
+    scene parameters those layers depend on (:func:`layer_tables`) plus the layer names."""
     out = {}
-    if tri:
-        out["tripod"] = f"tripod-{scene.geometry_hash('tripod', 'covering')}-{'+'.join(tri)}"
-    if ser:
-        out["serial"] = f"serial-{scene.geometry_hash('serial', 'covering')}-{'+'.join(ser)}"
+    for kind, names in zip(("tripod", "serial"), layer_needs(spec)):
+        if names:
+            h = scene.geometry_hash(*layer_tables(names))
+            out[kind] = f"{kind}-{h}-{'+'.join(names)}"
     return out
 
 
@@ -417,20 +427,37 @@ def run_batch(
 def plan_points(spec: SweepSpec, points: list[Point]) -> tuple[dict, dict[tuple, list[Point]]]:
     """(shared, groups): ``shared`` maps each covering key used by two or more points to
     (kind, a scene to build it from); ``groups`` maps the tuple of shared keys a point
-    uses to its points (points whose parameters are invalid have no keys)."""
+    uses to its points (points whose covering parameters are invalid have no keys).
+
+    A point's keys depend only on its parameters in the tables its layers depend on
+    (:func:`layer_tables`; a schema-1 scene reads each group from its own table), so one
+    scene is built per distinct value of those parameters, from them alone: a placement
+    sweep builds one. A point whose other parameters are invalid is planned with the
+    coverings of its group, and its task records the error. (The tasks compute each
+    point's keys from its own scene and build any covering not handed to them, so a plan
+    can cost time, never change a result.)"""
+    tables = set(layer_tables(sum(layer_needs(spec), ())))
+    relevant = [k for k in spec.keys if k.split(".", 1)[0] in tables]
+    by_values: dict[tuple, dict[str, str]] = {}
     per_point: list[dict[str, str]] = []
     scenes: dict[str, tuple[str, Scene]] = {}
     uses: dict[str, int] = {}
     for p in points:
-        try:
-            scene = scene_at(spec, p.params)
-            keys = resource_keys(spec, scene)
-        except ConfigError:
-            keys = {}
+        sub = {k: p.params[k] for k in relevant if k in p.params}
+        vk = tuple(sorted(sub.items()))
+        keys = by_values.get(vk)
+        if keys is None:
+            try:
+                scene = scene_at(spec, sub)
+                keys = resource_keys(spec, scene)
+            except ConfigError:
+                keys = {}
+            by_values[vk] = keys
+            for kind, k in keys.items():
+                scenes.setdefault(k, (kind, scene))
         per_point.append(keys)
-        for kind, k in keys.items():
+        for k in keys.values():
             uses[k] = uses.get(k, 0) + 1
-            scenes.setdefault(k, (kind, scene))
     shared = {k: scenes[k] for k, n in uses.items() if n >= 2}
     groups: dict[tuple, list[Point]] = {}
     for p, keys in zip(points, per_point):

@@ -431,8 +431,13 @@ def test_racing_runs_on_a_stale_lock_get_it_once(tmp_path):
     store.mkdir()
     (store / LOCK_NAME).write_text(json.dumps({"pid": 2**22 + 7, "host": "gone"}))
     procs = [
-        subprocess.Popen([sys.executable, "-c", _HOLD, str(store)], stdin=subprocess.PIPE,
-                         stdout=subprocess.PIPE, text=True, env=ENV)  # fmt: skip
+        subprocess.Popen(
+            [sys.executable, "-c", _HOLD, str(store)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )  # fmt: skip
         for _ in range(6)
     ]
     try:
