@@ -12,6 +12,12 @@ Shows:
   * Dask's own per-task overhead (no-op tasks on the 2-worker cluster) and, per task of
     the sweeps, the time in the worker, the set-up in the task outside the points, and
     the workers' time outside tasks (workers × wall time − task time).
+  * from Dask's task stream of the 2-worker runs (``client.get_task_stream``): per worker
+    the time computing, receiving data (transfers), and idle between its first and last
+    task, and the bytes of the tasks' results;
+  * a CPU-time efficiency, less sensitive to other processes on the host: the tasks' CPU
+    time / (workers × wall time);
+  * the load average before and after (rates on a loaded host are not comparable).
 Workers are warmed up first (layers scattered, checker indexes built, Numba loaded), so
 the rates are steady-state. Nothing is asserted; best of ``--repeat`` runs.
 
@@ -74,6 +80,31 @@ def noop_overhead(client, n: int = 400) -> float:
     return (time.perf_counter() - t0) / n
 
 
+def stream_summary(records: list[dict], wall: float) -> dict:
+    """Per worker {compute, transfer, idle} [s] and the result bytes, from task-stream
+    records of one sweep (``wall``: the sweep's wall time [s])."""
+    per: dict[str, dict[str, float]] = {}
+    nbytes = 0
+    for r in records:
+        w = per.setdefault(r["worker"], {"compute": 0.0, "transfer": 0.0, "lo": 1e300, "hi": 0})
+        for ss in r["startstops"]:
+            act = "compute" if ss["action"] == "compute" else "transfer"
+            w[act] += ss["stop"] - ss["start"]
+            w["lo"], w["hi"] = min(w["lo"], ss["start"]), max(w["hi"], ss["stop"])
+        nbytes += r.get("nbytes", 0) or 0
+    out = {}
+    for name, w in per.items():
+        span = w["hi"] - w["lo"]
+        out[name] = {
+            "tasks": sum(r["worker"] == name for r in records),
+            "compute": w["compute"],
+            "transfer": w["transfer"],
+            "idle in span": span - w["compute"] - w["transfer"],
+            "outside span": wall - span,
+        }
+    return {"workers": out, "nbytes": nbytes}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=2048, help="design points per sweep")
@@ -85,14 +116,18 @@ def main() -> None:
 
     from sweep.run import make_executor
 
+    load0 = os.getloadavg()
     print(
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-        f"load average {os.getloadavg()[0]:.1f}; numba {numba.__version__}"
+        f"load average {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} (before); "
+        f"numba {numba.__version__}"
     )
     kinds = {"placements": spec(args.n, args.seed, False), "points": spec(args.n, args.seed, True)}
     warm = {k: spec(16, args.seed + 1, k == "points") for k in kinds}
     rates: dict[tuple[str, str], float] = {}
     over = {}
+    cpu_eff: dict[tuple[str, str], float] = {}
+    streams = {}
     for label, sched, workers in (
         ("synchronous", "synchronous", None),
         ("1 worker", None, 1),
@@ -105,6 +140,13 @@ def main() -> None:
                 res = timed(ex, sp, args.repeat)
                 rates[label, k] = res.computed / res.seconds
                 st = res.stats
+                cpu_eff[label, k] = st.cpu_seconds / (ex.n_workers * st.wall_seconds)
+                if label == "2 workers":
+                    from distributed import get_task_stream
+
+                    with get_task_stream(ex.client) as ts:
+                        one = timed(ex, sp, 1)
+                    streams[k] = stream_summary(ts.data, one.stats.wall_seconds)
                 if label != "synchronous":
                     n_t = st.tasks
                     task = sum(st.task_seconds) / n_t
@@ -127,6 +169,12 @@ def main() -> None:
     for k in kinds:
         eff = rates["2 workers", k] / (2 * rates["1 worker", k])
         print(f"parallel efficiency ({k}): rate(2 workers) / (2 · rate(1 worker)) = {eff:.0%}")
+    print("CPU-time efficiency: tasks' CPU time / (workers × wall time)")
+    for label in ("synchronous", "1 worker", "2 workers"):
+        print(
+            f"  {label:12} placements {cpu_eff[label, 'placements']:4.0%}, "
+            f"points {cpu_eff[label, 'points']:4.0%}"
+        )
     print(f"\nDask per-task overhead (no-op tasks, 2 workers): {dask_noop * 1e3:.2f} ms")
     print(
         "per task: its time in the worker; in the task but not in a point (batch set-up);"
@@ -138,6 +186,18 @@ def main() -> None:
             f"per task; set-up {in_task * 1e3:6.2f} ms; outside tasks {idle * 1e3:7.1f} ms "
             f"({idle / task:.0%} of a task)"
         )
+    print("task stream, 2 workers (one more run each), per worker [s]:")
+    for k, sm in streams.items():
+        for w, d in sm["workers"].items():
+            print(
+                f"  {k:10} {w.split('//')[-1]:>16}: {d['tasks']:3d} tasks, compute "
+                f"{d['compute']:6.2f}, transfers {d['transfer']:5.3f}, idle between tasks "
+                f"{d['idle in span']:5.3f}, before the first / after the last "
+                f"{d['outside span']:5.3f}"
+            )
+        print(f"  {k:10} results: {sm['nbytes'] / 1e3:.0f} kB in all")
+    load1 = os.getloadavg()
+    print(f"load average {load1[0]:.1f} {load1[1]:.1f} {load1[2]:.1f} (after)")
 
 
 if __name__ == "__main__":

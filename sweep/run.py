@@ -188,6 +188,7 @@ class RunStats:
     tasks: int = 0
     resubmitted: int = 0
     task_seconds: list[float] = field(default_factory=list)  # each task's time in its worker
+    cpu_seconds: float = 0.0  # the tasks' CPU time (their threads) [s]
     build_seconds: float = 0.0  # of which building coverings / checkers [s]
     point_seconds: float = 0.0  # sum of the points' own times [s]
     wall_seconds: float = 0.0  # from the first submission to the last result [s]
@@ -283,6 +284,7 @@ def evaluate_points(
         stats.tasks += 1
         stats.points += len(rows)
         stats.task_seconds.append(out["seconds"])
+        stats.cpu_seconds += out["cpu_seconds"]
         stats.build_seconds += out["build_seconds"]
         stats.point_seconds += sum(r["seconds"] for r in rows)
         on_rows(rows)

@@ -408,12 +408,13 @@ def run_batch(
     spec: SweepSpec, points: list[Point], shared: dict[str, dict], numba_threads: int | None = 1
 ) -> dict[str, Any]:
     """One task: {"rows": the result rows of ``points`` (in order), "seconds": the task's
-    time in the worker, "build_seconds": of that, building coverings and checkers}.
+    time in the worker, "cpu_seconds": its CPU time (this thread), "build_seconds": of the
+    time, building coverings and checkers}.
     ``shared`` maps resource keys (:func:`resource_keys`) to coverings built once for the
     whole sweep; others are built here. ``numba_threads``: threads of Numba's parallel
     kernels in this task (1 under a cluster of one single-threaded worker per core; None:
     leave as is)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     if numba_threads is not None:
         import numba
 
@@ -421,7 +422,12 @@ def run_batch(
         numba.set_num_threads(max(1, min(numba_threads, top)))
     ev = _Evaluator(spec, shared)
     rows = [ev.evaluate(p) for p in points]
-    return {"rows": rows, "seconds": time.perf_counter() - t0, "build_seconds": ev.build_seconds}
+    return {
+        "rows": rows,
+        "seconds": time.perf_counter() - t0,
+        "cpu_seconds": time.thread_time() - c0,
+        "build_seconds": ev.build_seconds,
+    }
 
 
 def plan_points(spec: SweepSpec, points: list[Point]) -> tuple[dict, dict[tuple, list[Point]]]:

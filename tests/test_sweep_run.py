@@ -448,3 +448,40 @@ def test_racing_runs_on_a_stale_lock_get_it_once(tmp_path):
             p.wait(30)
     assert said == ["locked"] + ["refused"] * 5
     assert (store / LOCK_NAME).read_text() == ""
+
+
+def test_plan_groups_points_as_their_own_scenes_do():
+    """plan_points builds one scene per distinct value of the covering tables' parameters:
+    every valid point lands in the group of the shared keys its own scene gives (what its
+    task looks up), and every key two valid points use is shared."""
+    from sweep.tasks import plan_points, resource_keys
+
+    sp = spec_from_dict(
+        {
+            "scene": SPEC["scene"],
+            "parameters": {
+                "placement.x_mm": {"values": [-300, -100, 5000]},  # 5000: out of range
+                "tripod.base_radius_mm": {"values": [400, 420]},
+                "serial.link_diameter_mm": {"values": [30, 0]},  # 0: invalid
+            },
+            "outputs": SPEC["outputs"],
+        }
+    )
+    points = design_points(sp)
+    shared, groups = plan_points(sp, points)
+    group_of = {p.key: g for g, pts in groups.items() for p in pts}
+    assert sorted(group_of) == sorted(p.key for p in points)
+    uses: dict[str, int] = {}
+    naive = {}
+    for p in points:
+        try:
+            naive[p.key] = resource_keys(sp, scene_at(sp, p.params))
+        except Exception:  # noqa: BLE001 - an invalid point: its task records the error
+            continue
+        for k in naive[p.key].values():
+            uses[k] = uses.get(k, 0) + 1
+    assert len(naive) == 4  # x = 5000 and link diameter 0 are invalid
+    assert {k for k, n in uses.items() if n >= 2} <= set(shared)
+    for key, keys in naive.items():
+        assert group_of[key] == tuple(sorted(k for k in keys.values() if k in shared))
+    assert len(shared) == 3  # two tripods (R), one arm (the 0 mm arm is invalid)
