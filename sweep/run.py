@@ -9,8 +9,10 @@
   reference a parallel run is compared with; no Dask at all).
 
 Batching: each group of points sharing coverings first runs a probe task of two points;
-the rest is cut into tasks of ⌈0.5 s / (time per point)⌉ points (never fewer than make
-100 ms), or fewer when that leaves under four tasks per worker. Coverings used by several
+the rest is cut by guided self-scheduling (:func:`batch_sizes`): each task takes
+1 / (2 · workers) of the points left, at most 1 s and at least 100 ms of work by the
+probe's time per point, so the big first tasks make Dask's overhead small and the small
+last ones let the workers finish together. Coverings used by several
 points are loaded on the client and scattered to every worker when the scene's layer files
 are current (``client.scatter(..., broadcast=True)``), else computed once by one task whose
 result Dask moves to the workers that need it. A task lost with its worker is rerun by
@@ -35,7 +37,7 @@ from .tasks import build_layers, layer_needs, load_layers_if_current, plan_point
 
 log = logging.getLogger(__name__)
 
-TARGET_TASK_S = 0.5  # aimed-at task duration [s]
+TARGET_TASK_S = 1.0  # the duration of the first (largest) tasks [s]
 MIN_TASK_S = 0.1  # a task shorter than this is dominated by Dask's overhead
 PROBE_POINTS = 2
 MAX_ATTEMPTS = 3
@@ -167,19 +169,30 @@ def make_executor(
 # ------------------------------------------------------------------------------ the loop
 
 
-def batch_size(seconds_per_point: float, remaining: int, n_workers: int) -> int:
-    """Points per task: ≈ TARGET_TASK_S of work, at least MIN_TASK_S, and under that target
-    only to keep ≥ 4 tasks per worker."""
+def batch_sizes(seconds_per_point: float, n: int, n_workers: int) -> list[int]:
+    """Points per task for ``n`` points, in submission order (guided self-scheduling):
+    each task takes a share 1 / (2 · workers) of what is left, capped at TARGET_TASK_S of
+    work and at least MIN_TASK_S, so the first tasks are large (Dask's overhead small
+    beside them) and the last ones small (the workers finish together)."""
     t = max(seconds_per_point, 1e-6)
     floor = math.ceil(MIN_TASK_S / t)
-    target = math.ceil(TARGET_TASK_S / t)
-    balance = math.ceil(remaining / (4 * n_workers))
-    return max(1, min(remaining, max(floor, min(target, balance))))
+    target = max(floor, math.ceil(TARGET_TASK_S / t))
+    sizes = []
+    rem = n
+    while rem > 0:
+        size = max(floor, min(target, math.ceil(rem / (2 * n_workers))))
+        if rem - size < floor:  # no task shorter than MIN_TASK_S at the end
+            size = rem
+        sizes.append(size)
+        rem -= size
+    return sizes
 
 
-def _chunks(points: list[Point], size: int) -> Iterator[list[Point]]:
-    for i in range(0, len(points), size):
+def _chunks(points: list[Point], sizes: list[int]) -> Iterator[list[Point]]:
+    i = 0
+    for size in sizes:
         yield points[i : i + size]
+        i += size
 
 
 @dataclass
@@ -240,7 +253,7 @@ def evaluate_points(
     rest: dict[tuple, list[Point]] = {}
     for group, pts in groups.items():
         if ppt:
-            for b in _chunks(pts, ppt):
+            for b in _chunks(pts, [ppt] * math.ceil(len(pts) / ppt)):
                 queue.append(submit(group, b))
         else:
             queue.append(submit(group, pts[:PROBE_POINTS]))
@@ -291,9 +304,12 @@ def evaluate_points(
         todo = rest.pop(group, None)
         if todo:
             ok = [r["seconds"] for r in rows if r["error"] is None] or [r["seconds"] for r in rows]
-            size = batch_size(sum(ok) / len(ok), len(todo), ex.n_workers)
-            log.info("tasks of %d points (%.2f ms per point)", size, 1e3 * sum(ok) / len(ok))
-            for b in _chunks(todo, size):
+            sizes = batch_sizes(sum(ok) / len(ok), len(todo), ex.n_workers)
+            log.info(
+                "tasks of %d to %d points (%.2f ms per point)",
+                sizes[-1], sizes[0], 1e3 * sum(ok) / len(ok),
+            )  # fmt: skip
+            for b in _chunks(todo, sizes):
                 new = submit(group, b)
                 pending.append(new)
                 if ac is not None:

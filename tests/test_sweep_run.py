@@ -485,3 +485,23 @@ def test_plan_groups_points_as_their_own_scenes_do():
     for key, keys in naive.items():
         assert group_of[key] == tuple(sorted(k for k in keys.values() if k in shared))
     assert len(shared) == 3  # two tripods (R), one arm (the 0 mm arm is invalid)
+
+
+@pytest.mark.parametrize(
+    "t, n, workers",
+    [(2.5e-3, 2046, 2), (5e-3, 2046, 2), (1e-3, 14, 2), (0.3, 10, 2), (0.02, 999, 3)],
+)
+def test_batch_sizes_are_guided(t, n, workers):
+    """Every point in one task; tasks of MIN_TASK_S to TARGET_TASK_S of work (a sweep
+    shorter than MIN_TASK_S in one task), non-increasing but for the merged last one."""
+    from sweep.run import MIN_TASK_S, TARGET_TASK_S, batch_sizes
+
+    sizes = batch_sizes(t, n, workers)
+    assert sum(sizes) == n and min(sizes) >= 1
+    floor, cap = math.ceil(MIN_TASK_S / t), math.ceil(TARGET_TASK_S / t)
+    if n >= floor:
+        assert min(sizes) >= floor
+    else:
+        assert sizes == [n]
+    assert all(s <= cap for s in sizes[:-1]) and sizes[-1] < cap + floor
+    assert all(a >= b for a, b in zip(sizes[:-2], sizes[1:-1]))
