@@ -60,13 +60,16 @@ def spec(n: int, seed: int, reach: bool):
 
 
 def timed(ex, sp, repeat: int):
-    """Best wall time [s] of a fresh sweep of ``sp``, and its stats."""
+    """The fresh sweep of ``sp`` of best wall time (its stats; ``client_cpu``: this
+    process's CPU time in it [s], with the LocalCluster's scheduler threads)."""
     from sweep.run import run_sweep
 
     best = None
     for _ in range(repeat):
         with tempfile.TemporaryDirectory() as d:
+            c0 = time.process_time()
             res = run_sweep(sp, Path(d) / "s", ex, progress=False)
+            res.client_cpu = time.process_time() - c0  # type: ignore[attr-defined]
         if best is None or res.seconds < best.seconds:
             best = res
     return best
@@ -127,6 +130,7 @@ def main() -> None:
     rates: dict[tuple[str, str], float] = {}
     over = {}
     cpu_eff: dict[tuple[str, str], float] = {}
+    client_cpu: dict[tuple[str, str], float] = {}
     streams = {}
     for label, sched, workers in (
         ("synchronous", "synchronous", None),
@@ -141,6 +145,7 @@ def main() -> None:
                 rates[label, k] = res.computed / res.seconds
                 st = res.stats
                 cpu_eff[label, k] = st.cpu_seconds / (ex.n_workers * st.wall_seconds)
+                client_cpu[label, k] = res.client_cpu / res.seconds
                 if label == "2 workers":
                     from distributed import get_task_stream
 
@@ -174,6 +179,12 @@ def main() -> None:
         print(
             f"  {label:12} placements {cpu_eff[label, 'placements']:4.0%}, "
             f"points {cpu_eff[label, 'points']:4.0%}"
+        )
+    print("this process's CPU time / wall time (client, scheduler threads, store writes)")
+    for label in ("1 worker", "2 workers"):
+        print(
+            f"  {label:12} placements {client_cpu[label, 'placements']:4.0%}, "
+            f"points {client_cpu[label, 'points']:4.0%}"
         )
     print(f"\nDask per-task overhead (no-op tasks, 2 workers): {dask_noop * 1e3:.2f} ms")
     print(
