@@ -59,7 +59,7 @@ def spec(n: int, seed: int, reach: bool):
     )
 
 
-def timed(ex, sp, repeat: int):
+def timed(ex, sp, repeat: int, points_per_task: int | None = None):
     """The fresh sweep of ``sp`` of best wall time (its stats; ``client_cpu``: this
     process's CPU time in it [s], with the LocalCluster's scheduler threads)."""
     from sweep.run import run_sweep
@@ -68,7 +68,7 @@ def timed(ex, sp, repeat: int):
     for _ in range(repeat):
         with tempfile.TemporaryDirectory() as d:
             c0 = time.process_time()
-            res = run_sweep(sp, Path(d) / "s", ex, progress=False)
+            res = run_sweep(sp, Path(d) / "s", ex, progress=False, points_per_task=points_per_task)
             res.client_cpu = time.process_time() - c0  # type: ignore[attr-defined]
         if best is None or res.seconds < best.seconds:
             best = res
@@ -126,11 +126,13 @@ def main() -> None:
         f"numba {numba.__version__}"
     )
     kinds = {"placements": spec(args.n, args.seed, False), "points": spec(args.n, args.seed, True)}
-    warm = {k: spec(16, args.seed + 1, k == "points") for k in kinds}
+    warm = {k: spec(48, args.seed + 1, k == "points") for k in kinds}
     rates: dict[tuple[str, str], float] = {}
     over = {}
     cpu_eff: dict[tuple[str, str], float] = {}
     client_cpu: dict[tuple[str, str], float] = {}
+    busy: dict[tuple[str, str], float] = {}
+    cpu_pt: dict[tuple[str, str], float] = {}
     streams = {}
     for label, sched, workers in (
         ("synchronous", "synchronous", None),
@@ -139,12 +141,16 @@ def main() -> None:
     ):
         with make_executor(sched, workers) as ex:
             for k in kinds:
-                timed(ex, warm[k], 1)  # scatter the layers, build the indexes, load numba
+                # scatter the layers, build the indexes, load numba: tasks of 2 points, so
+                # that every worker gets some
+                timed(ex, warm[k], 1, points_per_task=2)
             for k, sp in kinds.items():
                 res = timed(ex, sp, args.repeat)
                 rates[label, k] = res.computed / res.seconds
                 st = res.stats
                 cpu_eff[label, k] = st.cpu_seconds / (ex.n_workers * st.wall_seconds)
+                busy[label, k] = sum(st.task_seconds) / (ex.n_workers * st.wall_seconds)
+                cpu_pt[label, k] = st.cpu_seconds / res.computed
                 client_cpu[label, k] = res.client_cpu / res.seconds
                 if label == "2 workers":
                     from distributed import get_task_stream
@@ -179,6 +185,23 @@ def main() -> None:
         print(
             f"  {label:12} placements {cpu_eff[label, 'placements']:4.0%}, "
             f"points {cpu_eff[label, 'points']:4.0%}"
+        )
+    print(
+        "busy: tasks' wall time / (workers × wall time), the share Dask leaves to tasks "
+        "(scheduling, transfers, waiting take the rest); CPU time per point [ms]"
+    )
+    for label in ("synchronous", "1 worker", "2 workers"):
+        print(
+            f"  {label:12} busy: placements {busy[label, 'placements']:4.0%}, points "
+            f"{busy[label, 'points']:4.0%};  CPU per point: placements "
+            f"{cpu_pt[label, 'placements'] * 1e3:5.2f}, points {cpu_pt[label, 'points'] * 1e3:5.2f}"
+        )
+    for k in kinds:
+        est = busy["2 workers", k] * cpu_pt["1 worker", k] / cpu_pt["2 workers", k]
+        print(
+            f"efficiency from CPU time ({k}): busy(2 workers) × CPU per point (1 worker) / "
+            f"CPU per point (2 workers) = {est:.0%} (what a quiet host would show, if the "
+            "client's own CPU time is small)"
         )
     print("this process's CPU time / wall time (client, scheduler threads, store writes)")
     for label in ("1 worker", "2 workers"):
