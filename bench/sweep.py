@@ -197,11 +197,11 @@ def main() -> None:
             f"{cpu_pt[label, 'placements'] * 1e3:5.2f}, points {cpu_pt[label, 'points'] * 1e3:5.2f}"
         )
     for k in kinds:
-        est = busy["2 workers", k] * cpu_pt["1 worker", k] / cpu_pt["2 workers", k]
+        b = busy["2 workers", k] / busy["1 worker", k]
+        est = b * cpu_pt["1 worker", k] / cpu_pt["2 workers", k]
         print(
-            f"efficiency from CPU time ({k}): busy(2 workers) × CPU per point (1 worker) / "
-            f"CPU per point (2 workers) = {est:.0%} (what a quiet host would show, if the "
-            "client's own CPU time is small)"
+            f"efficiency from CPU time ({k}): busy₂ / busy₁ × CPU per point₁ / CPU per "
+            f"point₂ = {est:.0%} (what a quiet host would show, the client's CPU time aside)"
         )
     print("this process's CPU time / wall time (client, scheduler threads, store writes)")
     for label in ("1 worker", "2 workers"):
