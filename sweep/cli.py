@@ -50,7 +50,7 @@ def _sweep(sub: argparse._SubParsersAction) -> None:
         "--points-per-task",
         type=integer(1, 10**7),
         default=None,
-        help="design points per Dask task (default: sized for >= 100 ms per task)",
+        help="design points per Dask task (default: guided, 0.1 to 1 s of work per task)",
     )
     _add_cluster_options(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

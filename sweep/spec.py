@@ -190,7 +190,7 @@ class SweepSpec:
     outputs: Outputs
     n: int | None = None
     seed: int | None = None
-    points_per_task: int | None = None  # None: sized so that a task takes ≥ 100 ms
+    points_per_task: int | None = None  # None: guided, 0.1 to 1 s of work per task
     source: str = "<dict>"
     _scene_data: dict = field(default_factory=dict, compare=False, repr=False)
 
