@@ -9,10 +9,10 @@
   reference a parallel run is compared with; no Dask at all).
 
 Batching: each group of points sharing coverings first runs a probe task of two points;
-the rest is cut by guided self-scheduling (:func:`batch_sizes`): each task takes
-1 / (2 · workers) of the points left, at most 1 s and at least 100 ms of work by the
-probe's time per point, so the big first tasks make Dask's overhead small and the small
-last ones let the workers finish together. Coverings used by several
+then two tasks per worker are kept in flight, each cut by guided self-scheduling
+(:func:`batch_sizes`): 1 / (2 · workers) of the points left, at most 1 s and at least
+100 ms of work at the time per point measured so far, so the big first tasks make Dask's
+overhead small and the small last ones let the workers finish together. Coverings used by several
 points are loaded on the client and scattered to every worker when the scene's layer files
 are current (``client.scatter(..., broadcast=True)``), else computed once by one task whose
 result Dask moves to the workers that need it. A task lost with its worker is rerun by
@@ -265,6 +265,25 @@ def evaluate_points(
 
         ac = as_completed(queue)
     pending = list(queue)
+    in_flight = {g: 1 for g in rest}  # tasks of the group submitted and not yet done
+    est = {g: [0.0, 0] for g in rest}  # (seconds, count) of the group's points so far
+
+    def top_up(group: tuple) -> None:
+        """Keep two tasks per worker of the group in flight, each sized by the time per
+        point measured so far (guided, :func:`batch_sizes`)."""
+        todo = rest[group]
+        t = est[group][0] / max(est[group][1], 1)
+        while todo and in_flight[group] < 2 * ex.n_workers:
+            size = batch_sizes(t, len(todo), ex.n_workers)[0]
+            log.debug("task of %d points (%.2f ms per point)", size, 1e3 * t)
+            new = submit(group, todo[:size])
+            todo = todo[size:]
+            in_flight[group] += 1
+            pending.append(new)
+            if ac is not None:
+                ac.add(new)
+        rest[group] = todo
+
     while pending:
         if ac is not None:
             fut = next(ac)
@@ -301,19 +320,12 @@ def evaluate_points(
         stats.build_seconds += out["build_seconds"]
         stats.point_seconds += sum(r["seconds"] for r in rows)
         on_rows(rows)
-        todo = rest.pop(group, None)
-        if todo:
+        if group in rest:
+            in_flight[group] -= 1
             ok = [r["seconds"] for r in rows if r["error"] is None] or [r["seconds"] for r in rows]
-            sizes = batch_sizes(sum(ok) / len(ok), len(todo), ex.n_workers)
-            log.info(
-                "tasks of %d to %d points (%.2f ms per point)",
-                sizes[-1], sizes[0], 1e3 * sum(ok) / len(ok),
-            )  # fmt: skip
-            for b in _chunks(todo, sizes):
-                new = submit(group, b)
-                pending.append(new)
-                if ac is not None:
-                    ac.add(new)
+            est[group][0] += sum(ok)
+            est[group][1] += len(ok)
+            top_up(group)
     stats.wall_seconds += time.perf_counter() - t_start
     return stats
 
