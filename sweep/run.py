@@ -9,8 +9,10 @@
   reference a parallel run is compared with; no Dask at all).
 
 Batching: each group of points sharing coverings first runs a probe task of two points;
-the rest is cut into tasks of ⌈0.5 s / (time per point)⌉ points (never fewer than make
-100 ms), or fewer when that leaves under four tasks per worker. Coverings used by several
+then two tasks per worker are kept in flight, each cut by guided self-scheduling
+(:func:`batch_sizes`): 1 / (2 · workers) of the points left, at most 1 s and at least
+100 ms of work at the time per point measured so far, so the big first tasks make Dask's
+overhead small and the small last ones let the workers finish together. Coverings used by several
 points are loaded on the client and scattered to every worker when the scene's layer files
 are current (``client.scatter(..., broadcast=True)``), else computed once by one task whose
 result Dask moves to the workers that need it. A task lost with its worker is rerun by
@@ -35,7 +37,7 @@ from .tasks import build_layers, layer_needs, load_layers_if_current, plan_point
 
 log = logging.getLogger(__name__)
 
-TARGET_TASK_S = 0.5  # aimed-at task duration [s]
+TARGET_TASK_S = 1.0  # the duration of the first (largest) tasks [s]
 MIN_TASK_S = 0.1  # a task shorter than this is dominated by Dask's overhead
 PROBE_POINTS = 2
 MAX_ATTEMPTS = 3
@@ -167,19 +169,30 @@ def make_executor(
 # ------------------------------------------------------------------------------ the loop
 
 
-def batch_size(seconds_per_point: float, remaining: int, n_workers: int) -> int:
-    """Points per task: ≈ TARGET_TASK_S of work, at least MIN_TASK_S, and under that target
-    only to keep ≥ 4 tasks per worker."""
+def batch_sizes(seconds_per_point: float, n: int, n_workers: int) -> list[int]:
+    """Points per task for ``n`` points, in submission order (guided self-scheduling):
+    each task takes a share 1 / (2 · workers) of what is left, capped at TARGET_TASK_S of
+    work and at least MIN_TASK_S, so the first tasks are large (Dask's overhead small
+    beside them) and the last ones small (the workers finish together)."""
     t = max(seconds_per_point, 1e-6)
     floor = math.ceil(MIN_TASK_S / t)
-    target = math.ceil(TARGET_TASK_S / t)
-    balance = math.ceil(remaining / (4 * n_workers))
-    return max(1, min(remaining, max(floor, min(target, balance))))
+    target = max(floor, math.ceil(TARGET_TASK_S / t))
+    sizes = []
+    rem = n
+    while rem > 0:
+        size = max(floor, min(target, math.ceil(rem / (2 * n_workers))))
+        if rem - size < floor:  # no task shorter than MIN_TASK_S at the end
+            size = rem
+        sizes.append(size)
+        rem -= size
+    return sizes
 
 
-def _chunks(points: list[Point], size: int) -> Iterator[list[Point]]:
-    for i in range(0, len(points), size):
+def _chunks(points: list[Point], sizes: list[int]) -> Iterator[list[Point]]:
+    i = 0
+    for size in sizes:
         yield points[i : i + size]
+        i += size
 
 
 @dataclass
@@ -188,6 +201,7 @@ class RunStats:
     tasks: int = 0
     resubmitted: int = 0
     task_seconds: list[float] = field(default_factory=list)  # each task's time in its worker
+    cpu_seconds: float = 0.0  # the tasks' CPU time (their threads) [s]
     build_seconds: float = 0.0  # of which building coverings / checkers [s]
     point_seconds: float = 0.0  # sum of the points' own times [s]
     wall_seconds: float = 0.0  # from the first submission to the last result [s]
@@ -239,7 +253,7 @@ def evaluate_points(
     rest: dict[tuple, list[Point]] = {}
     for group, pts in groups.items():
         if ppt:
-            for b in _chunks(pts, ppt):
+            for b in _chunks(pts, [ppt] * math.ceil(len(pts) / ppt)):
                 queue.append(submit(group, b))
         else:
             queue.append(submit(group, pts[:PROBE_POINTS]))
@@ -251,6 +265,25 @@ def evaluate_points(
 
         ac = as_completed(queue)
     pending = list(queue)
+    in_flight = {g: 1 for g in rest}  # tasks of the group submitted and not yet done
+    est = {g: [0.0, 0] for g in rest}  # (seconds, count) of the group's points so far
+
+    def top_up(group: tuple) -> None:
+        """Keep two tasks per worker of the group in flight, each sized by the time per
+        point measured so far (guided, :func:`batch_sizes`)."""
+        todo = rest[group]
+        t = est[group][0] / max(est[group][1], 1)
+        while todo and in_flight[group] < 2 * ex.n_workers:
+            size = batch_sizes(t, len(todo), ex.n_workers)[0]
+            log.debug("task of %d points (%.2f ms per point)", size, 1e3 * t)
+            new = submit(group, todo[:size])
+            todo = todo[size:]
+            in_flight[group] += 1
+            pending.append(new)
+            if ac is not None:
+                ac.add(new)
+        rest[group] = todo
+
     while pending:
         if ac is not None:
             fut = next(ac)
@@ -283,19 +316,16 @@ def evaluate_points(
         stats.tasks += 1
         stats.points += len(rows)
         stats.task_seconds.append(out["seconds"])
+        stats.cpu_seconds += out["cpu_seconds"]
         stats.build_seconds += out["build_seconds"]
         stats.point_seconds += sum(r["seconds"] for r in rows)
         on_rows(rows)
-        todo = rest.pop(group, None)
-        if todo:
+        if group in rest:
+            in_flight[group] -= 1
             ok = [r["seconds"] for r in rows if r["error"] is None] or [r["seconds"] for r in rows]
-            size = batch_size(sum(ok) / len(ok), len(todo), ex.n_workers)
-            log.info("tasks of %d points (%.2f ms per point)", size, 1e3 * sum(ok) / len(ok))
-            for b in _chunks(todo, size):
-                new = submit(group, b)
-                pending.append(new)
-                if ac is not None:
-                    ac.add(new)
+            est[group][0] += sum(ok)
+            est[group][1] += len(ok)
+            top_up(group)
     stats.wall_seconds += time.perf_counter() - t_start
     return stats
 

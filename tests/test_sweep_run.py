@@ -369,13 +369,14 @@ def test_a_second_run_on_a_store_in_use_is_refused(spec, tmp_path, capsys):
     finally:
         holder.stdin.close()
         holder.wait(30)
-    assert holder.returncode == 0 and not (store / LOCK_NAME).exists()  # released
+    assert holder.returncode == 0 and (store / LOCK_NAME).read_text() == ""  # released
     with StoreLock(store), pytest.raises(StoreError, match=f"pid {os.getpid()}"):
         with StoreLock(store):  # the same process twice: refused as well
             pass
 
 
 def test_a_stale_lock_is_taken_over(spec, reference, tmp_path, caplog):
+    """A lock file whose run is gone (its record left, no flock held) is taken over."""
     from sweep.store import LOCK_NAME
 
     gone = subprocess.Popen([sys.executable, "-c", "pass"])
@@ -389,4 +390,118 @@ def test_a_stale_lock_is_taken_over(spec, reference, tmp_path, caplog):
     with make_executor("synchronous") as ex:
         res = run_sweep(spec, store, ex, progress=False)
     assert res.computed == 16 and rows(read_table(store)) == reference
-    assert "stale lock" in caplog.text and not (store / LOCK_NAME).exists()
+    assert "stale lock" in caplog.text and f"pid {gone.pid}" in caplog.text
+    assert (store / LOCK_NAME).read_text() == ""
+
+
+_HOLD = (
+    "import sys\nfrom sweep.store import StoreError, StoreLock\n"
+    "try:\n    lock = StoreLock(sys.argv[1]).__enter__()\n"
+    "except StoreError:\n    print('refused', flush=True); sys.exit(0)\n"
+    "print('locked', flush=True); sys.stdin.read(); lock.__exit__(None, None, None)"
+)
+
+
+def test_the_lock_of_a_killed_run_is_released_by_the_system(tmp_path, caplog):
+    """A run killed with SIGKILL cannot clean up: the kernel drops its flock, the next run
+    takes the store (warning that the previous one did not finish)."""
+    from sweep.store import StoreLock
+
+    store = tmp_path / "s"
+    holder = subprocess.Popen([sys.executable, "-c", _HOLD, str(store)], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True, env=ENV)  # fmt: skip
+    assert holder.stdout.readline().strip() == "locked"
+    with pytest.raises(StoreError, match=f"pid {holder.pid}"):
+        with StoreLock(store):
+            pass
+    holder.kill()
+    holder.wait(30)
+    with StoreLock(store):
+        pass
+    assert "stale lock" in caplog.text and f"pid {holder.pid}" in caplog.text
+
+
+def test_racing_runs_on_a_stale_lock_get_it_once(tmp_path):
+    """Six runs started together on a store whose lock file names a dead run: exactly
+    one takes the lock, the others are refused (the O_EXCL + remove-stale scheme could let
+    two through)."""
+    from sweep.store import LOCK_NAME
+
+    store = tmp_path / "s"
+    store.mkdir()
+    (store / LOCK_NAME).write_text(json.dumps({"pid": 2**22 + 7, "host": "gone"}))
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _HOLD, str(store)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )  # fmt: skip
+        for _ in range(6)
+    ]
+    try:
+        said = sorted(p.stdout.readline().strip() for p in procs)
+    finally:
+        for p in procs:
+            p.stdin.close()
+            p.wait(30)
+    assert said == ["locked"] + ["refused"] * 5
+    assert (store / LOCK_NAME).read_text() == ""
+
+
+def test_plan_groups_points_as_their_own_scenes_do():
+    """plan_points builds one scene per distinct value of the covering tables' parameters:
+    every valid point lands in the group of the shared keys its own scene gives (what its
+    task looks up), and every key two valid points use is shared."""
+    from sweep.tasks import plan_points, resource_keys
+
+    sp = spec_from_dict(
+        {
+            "scene": SPEC["scene"],
+            "parameters": {
+                "placement.x_mm": {"values": [-300, -100, 5000]},  # 5000: out of range
+                "tripod.base_radius_mm": {"values": [400, 420]},
+                "serial.link_diameter_mm": {"values": [30, 0]},  # 0: invalid
+            },
+            "outputs": SPEC["outputs"],
+        }
+    )
+    points = design_points(sp)
+    shared, groups = plan_points(sp, points)
+    group_of = {p.key: g for g, pts in groups.items() for p in pts}
+    assert sorted(group_of) == sorted(p.key for p in points)
+    uses: dict[str, int] = {}
+    naive = {}
+    for p in points:
+        try:
+            naive[p.key] = resource_keys(sp, scene_at(sp, p.params))
+        except Exception:  # noqa: BLE001 - an invalid point: its task records the error
+            continue
+        for k in naive[p.key].values():
+            uses[k] = uses.get(k, 0) + 1
+    assert len(naive) == 4  # x = 5000 and link diameter 0 are invalid
+    assert {k for k, n in uses.items() if n >= 2} <= set(shared)
+    for key, keys in naive.items():
+        assert group_of[key] == tuple(sorted(k for k in keys.values() if k in shared))
+    assert len(shared) == 3  # two tripods (R), one arm (the 0 mm arm is invalid)
+
+
+@pytest.mark.parametrize(
+    "t, n, workers",
+    [(2.5e-3, 2046, 2), (5e-3, 2046, 2), (1e-3, 14, 2), (0.3, 10, 2), (0.02, 999, 3)],
+)
+def test_batch_sizes_are_guided(t, n, workers):
+    """Every point in one task; tasks of MIN_TASK_S to TARGET_TASK_S of work (a sweep
+    shorter than MIN_TASK_S in one task), non-increasing but for the merged last one."""
+    from sweep.run import MIN_TASK_S, TARGET_TASK_S, batch_sizes
+
+    sizes = batch_sizes(t, n, workers)
+    assert sum(sizes) == n and min(sizes) >= 1
+    floor, cap = math.ceil(MIN_TASK_S / t), math.ceil(TARGET_TASK_S / t)
+    if n >= floor:
+        assert min(sizes) >= floor
+    else:
+        assert sizes == [n]
+    assert all(s <= cap for s in sizes[:-1]) and sizes[-1] < cap + floor
+    assert all(a >= b for a, b in zip(sizes[:-2], sizes[1:-1]))
