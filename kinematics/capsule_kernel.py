@@ -34,22 +34,23 @@ _BLOCKS = 64  # parallel work items (≥ threads, for load balance)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _to_box(pose, x, y, z):
-    """Point (x, y, z) of the cell frame in the frame of a box with pose (3, 4): Rᵀ(p - t)."""
-    dx = x - pose[0, 3]
-    dy = y - pose[1, 3]
-    dz = z - pose[2, 3]
+def _to_box(bp, kb, i, x, y, z):
+    """Point (x, y, z) of the cell frame in the frame of box kb in lane i, its pose
+    bp[kb, :, i] a 12-tuple (R row-major, t): Rᵀ(p - t)."""
+    dx = x - bp[kb, 9, i]
+    dy = y - bp[kb, 10, i]
+    dz = z - bp[kb, 11, i]
     return (
-        pose[0, 0] * dx + pose[1, 0] * dy + pose[2, 0] * dz,
-        pose[0, 1] * dx + pose[1, 1] * dy + pose[2, 1] * dz,
-        pose[0, 2] * dx + pose[1, 2] * dy + pose[2, 2] * dz,
+        bp[kb, 0, i] * dx + bp[kb, 3, i] * dy + bp[kb, 6, i] * dz,
+        bp[kb, 1, i] * dx + bp[kb, 4, i] * dy + bp[kb, 7, i] * dz,
+        bp[kb, 2, i] * dx + bp[kb, 5, i] * dy + bp[kb, 8, i] * dz,
     )
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def _check_kernel(
-    segs, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, fixed, collide, clear,
-    pair,
+    segs, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, moving, collide,
+    mask, clear, pair,
 ):  # fmt: skip
     """Blocks of chunks in parallel (numba prange), see :func:`_check_block`."""
     n_chunks = (segs.shape[0] + _CHUNK - 1) // _CHUNK
@@ -57,36 +58,35 @@ def _check_kernel(
     for blk in prange(n_blocks):
         _check_block(
             segs, (n_chunks * blk) // n_blocks, (n_chunks * (blk + 1)) // n_blocks, radii,
-            cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, fixed, collide, clear, pair,
+            cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, moving, collide, mask,
+            clear, pair,
         )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _check_block(
-    segs, c0, c1, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, fixed,
-    collide, clear, pair,
+    segs, c0, c1, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, moving,
+    collide, mask, clear, pair,
 ):  # fmt: skip
-    """Chunks c0..c1-1 of _CHUNK configurations, in the layout of the fused kernel of
-    :mod:`kinematics.interference` (loops over a full chunk that LLVM vectorises; a short
-    last chunk padded with copies of its last row): segment origins and directions
-    transposed into scratch, every capsule pair's squared distance exactly (one square root
-    per radius-sum class at the end), every box pair in the box's frame, skipped for the
-    whole chunk when the gap between the segment's bounding box and the box proves it can
-    neither collide nor be the minimum."""
+    """Chunks c0..c1-1 of _CHUNK configurations (a short last chunk padded with copies of
+    its last row): segment origins and directions and the box poses transposed into
+    scratch, then :func:`pair_chunk`."""
     n = segs.shape[0]
     n_links = segs.shape[1]
     n_cls = class_rsum.shape[0]
-    n_cap = cap_pairs.shape[0]
+    n_box = boxes.shape[0]
+    words = mask.shape[1]
     P = np.empty((n_links, 3, _CHUNK))
     D = np.empty((n_links, 3, _CHUNK))
     A = np.empty((n_links, _CHUNK))
     IA = np.empty((n_links, _CHUNK))
+    BP = np.empty((max(n_box, 1), 12, _CHUNK))
     Q = np.empty((6, _CHUNK))
     bd2 = np.empty((n_cls, _CHUNK))
     bp2 = np.empty((n_cls, _CHUNK), dtype=np.int64)
     best = np.empty(_CHUNK)
     bestp = np.empty(_CHUNK, dtype=np.int64)
-    hit = np.empty(_CHUNK, dtype=np.bool_)
+    msk = np.empty((words, _CHUNK), dtype=np.uint64)
     for c in range(c0, c1):
         i0 = c * _CHUNK
         m = min(_CHUNK, n - i0)
@@ -100,82 +100,133 @@ def _check_block(
                 aa = D[L, 0, i] * D[L, 0, i] + D[L, 1, i] * D[L, 1, i] + D[L, 2, i] * D[L, 2, i]
                 A[L, i] = aa
                 IA[L, i] = inverse_or_zero(aa)
-        bd2[:, :] = np.inf
-        bp2[:, :] = -1
-        hit[:] = False
-        for p in range(n_cap):
-            la = cap_pairs[p, 0]
-            lb = cap_pairs[p, 1]
-            k = pclass[p]
-            r2 = class_rsum[k] * class_rsum[k]
-            for i in range(_CHUNK):
-                rx = P[la, 0, i] - P[lb, 0, i]
-                ry = P[la, 1, i] - P[lb, 1, i]
-                rz = P[la, 2, i] - P[lb, 2, i]
-                d1x = D[la, 0, i]
-                d1y = D[la, 1, i]
-                d1z = D[la, 2, i]
-                d2x = D[lb, 0, i]
-                d2y = D[lb, 1, i]
-                d2z = D[lb, 2, i]
-                s, t = closest_parameters(
-                    rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, A[la, i], A[lb, i],
-                    IA[la, i], IA[lb, i],
-                )  # fmt: skip
-                ex = rx + s * d1x - t * d2x
-                ey = ry + s * d1y - t * d2y
-                ez = rz + s * d1z - t * d2z
-                d2 = ex * ex + ey * ey + ez * ez
-                better = d2 < bd2[k, i]
-                bd2[k, i] = d2 if better else bd2[k, i]
-                bp2[k, i] = p if better else bp2[k, i]
-                hit[i] = hit[i] | (d2 <= r2)
+        for kb in range(n_box):
+            if moving[kb]:
+                for i in range(_CHUNK):
+                    row = i0 + min(i, m - 1)
+                    for j in range(3):
+                        for e in range(3):
+                            BP[kb, 3 * j + e, i] = poses[row, kb, j, e]
+                        BP[kb, 9 + j, i] = poses[row, kb, j, 3]
+        pair_chunk(
+            P, D, A, IA, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, BP, moving,
+            Q, bd2, bp2, best, bestp, msk,
+        )  # fmt: skip
+        for i in range(m):
+            hit = False
+            for w in range(words):
+                mask[i0 + i, w] = msk[w, i]
+                hit = hit or msk[w, i] != 0
+            collide[i0 + i] = hit
+            clear[i0 + i] = best[i]
+            pair[i0 + i] = bestp[i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def pair_chunk(
+    P, D, A, IA, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, BP, moving, Q, bd2,
+    bp2, best, bestp, msk,
+):  # fmt: skip
+    """Every checked pair of one chunk of _CHUNK configurations (lanes), the pair loop of
+    the fused kernel of :mod:`kinematics.interference` over capsule lists; shared by
+    :func:`check_capsules` and the fused any-cell kernel of :mod:`kinematics.cell_kernel`
+    (inlined into both, so LLVM sees the scratch arrays as unaliased and vectorises).
+
+    In: P, D (L, 3, C) segment origins and directions [m] (cell frame), A, IA (L, C) |D|²
+    and its inverse (0 for a point), radii (L,), cap_pairs (P, 2), pclass (P,) radius-sum
+    class of each capsule pair, class_rsum (n_cls,), box_pairs (Q, 2) (link, box), boxes
+    (K, 6) lo, hi in the box's frame, BP (K, 12, C) the pose of each moving box (R
+    row-major, t; unused for a box with moving[k] False: axis-aligned in the cell frame).
+    Scratch: Q (6, C), bd2, bp2 (n_cls, C). Out: best (C,) minimum clearance, bestp (C,)
+    its pair (capsule pairs first, then box pairs), msk (W, C) bit p of word p // 64 set
+    when pair p collides (clearance <= 0).
+
+    Every capsule pair's squared distance exactly (one square root per radius-sum class at
+    the end); every box pair in the box's frame, skipped for the whole chunk when the gap
+    between the segment's bounding box and the box proves it can neither collide nor be
+    the minimum in any lane.
+    """
+    n_cls = class_rsum.shape[0]
+    n_cap = cap_pairs.shape[0]
+    bd2[:, :] = np.inf
+    bp2[:, :] = -1
+    msk[:, :] = 0
+    for p in range(n_cap):
+        la = cap_pairs[p, 0]
+        lb = cap_pairs[p, 1]
+        k = pclass[p]
+        r2 = class_rsum[k] * class_rsum[k]
+        w = p >> 6
+        bit = np.uint64(1) << np.uint64(p & 63)
         for i in range(_CHUNK):
-            best[i] = np.inf
-            bestp[i] = -1
-        for k in range(n_cls):
-            rs = class_rsum[k]
-            for i in range(_CHUNK):
-                cl = math.sqrt(bd2[k, i]) - rs
-                better = cl < best[i]
-                best[i] = cl if better else best[i]
-                bestp[i] = bp2[k, i] if better else bestp[i]
-        for p in range(box_pairs.shape[0]):
-            la = box_pairs[p, 0]
-            kb = box_pairs[p, 1]
-            ra = radii[la]
-            lo = (boxes[kb, 0], boxes[kb, 1], boxes[kb, 2])
-            hi = (boxes[kb, 3], boxes[kb, 4], boxes[kb, 5])
+            rx = P[la, 0, i] - P[lb, 0, i]
+            ry = P[la, 1, i] - P[lb, 1, i]
+            rz = P[la, 2, i] - P[lb, 2, i]
+            d1x = D[la, 0, i]
+            d1y = D[la, 1, i]
+            d1z = D[la, 2, i]
+            d2x = D[lb, 0, i]
+            d2y = D[lb, 1, i]
+            d2z = D[lb, 2, i]
+            s, t = closest_parameters(
+                rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, A[la, i], A[lb, i],
+                IA[la, i], IA[lb, i],
+            )  # fmt: skip
+            ex = rx + s * d1x - t * d2x
+            ey = ry + s * d1y - t * d2y
+            ez = rz + s * d1z - t * d2z
+            d2 = ex * ex + ey * ey + ez * ez
+            better = d2 < bd2[k, i]
+            bd2[k, i] = d2 if better else bd2[k, i]
+            bp2[k, i] = p if better else bp2[k, i]
+            msk[w, i] = (msk[w, i] | bit) if d2 <= r2 else msk[w, i]
+    for i in range(_CHUNK):
+        best[i] = np.inf
+        bestp[i] = -1
+    for k in range(n_cls):
+        rs = class_rsum[k]
+        for i in range(_CHUNK):
+            cl = math.sqrt(bd2[k, i]) - rs
+            better = cl < best[i]
+            best[i] = cl if better else best[i]
+            bestp[i] = bp2[k, i] if better else bestp[i]
+    for p in range(box_pairs.shape[0]):
+        la = box_pairs[p, 0]
+        kb = box_pairs[p, 1]
+        ra = radii[la]
+        lo = (boxes[kb, 0], boxes[kb, 1], boxes[kb, 2])
+        hi = (boxes[kb, 3], boxes[kb, 4], boxes[kb, 5])
+        if moving[kb]:
             for i in range(_CHUNK):
                 x0, y0, z0 = P[la, 0, i], P[la, 1, i], P[la, 2, i]
                 x1, y1, z1 = x0 + D[la, 0, i], y0 + D[la, 1, i], z0 + D[la, 2, i]
-                if not fixed:
-                    pose = poses[i0 + min(i, m - 1), kb]
-                    x0, y0, z0 = _to_box(pose, x0, y0, z0)
-                    x1, y1, z1 = _to_box(pose, x1, y1, z1)
-                Q[0, i], Q[1, i], Q[2, i] = x0, y0, z0
-                Q[3, i], Q[4, i], Q[5, i] = x1, y1, z1
-            needed = 0
+                Q[0, i], Q[1, i], Q[2, i] = _to_box(BP, kb, i, x0, y0, z0)
+                Q[3, i], Q[4, i], Q[5, i] = _to_box(BP, kb, i, x1, y1, z1)
+        else:
             for i in range(_CHUNK):
-                gx = _gap(Q[0, i], Q[3, i], lo[0], hi[0])
-                gy = _gap(Q[1, i], Q[4, i], lo[1], hi[1])
-                gz = _gap(Q[2, i], Q[5, i], lo[2], hi[2])
-                lim = max(best[i], 0.0) + ra
-                needed += 1 if gx * gx + gy * gy + gz * gz <= lim * lim else 0
-            if needed == 0:
-                continue
-            pp = n_cap + p
-            for i in range(_CHUNK):
-                d, _ = segment_box((Q[0, i], Q[1, i], Q[2, i]), (Q[3, i], Q[4, i], Q[5, i]), lo, hi)
-                cl = d - ra
-                better = cl < best[i]
-                best[i] = cl if better else best[i]
-                bestp[i] = pp if better else bestp[i]
-                hit[i] = hit[i] | (cl <= 0.0)
-        for i in range(m):
-            collide[i0 + i] = hit[i]
-            clear[i0 + i] = best[i]
-            pair[i0 + i] = bestp[i]
+                Q[0, i], Q[1, i], Q[2, i] = P[la, 0, i], P[la, 1, i], P[la, 2, i]
+                Q[3, i] = P[la, 0, i] + D[la, 0, i]
+                Q[4, i] = P[la, 1, i] + D[la, 1, i]
+                Q[5, i] = P[la, 2, i] + D[la, 2, i]
+        needed = 0
+        for i in range(_CHUNK):
+            gx = _gap(Q[0, i], Q[3, i], lo[0], hi[0])
+            gy = _gap(Q[1, i], Q[4, i], lo[1], hi[1])
+            gz = _gap(Q[2, i], Q[5, i], lo[2], hi[2])
+            lim = max(best[i], 0.0) + ra
+            needed += 1 if gx * gx + gy * gy + gz * gz <= lim * lim else 0
+        if needed == 0:
+            continue
+        pp = n_cap + p
+        w = pp >> 6
+        bit = np.uint64(1) << np.uint64(pp & 63)
+        for i in range(_CHUNK):
+            d, _ = segment_box((Q[0, i], Q[1, i], Q[2, i]), (Q[3, i], Q[4, i], Q[5, i]), lo, hi)
+            cl = d - ra
+            better = cl < best[i]
+            best[i] = cl if better else best[i]
+            bestp[i] = pp if better else bestp[i]
+            msk[w, i] = (msk[w, i] | bit) if cl <= 0.0 else msk[w, i]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -186,11 +237,20 @@ def _gap(a, b, lo, hi):
 
 @dataclass(frozen=True)
 class CapsuleResult:
-    """Per-configuration verdicts (N,): collide, minimum clearance [m], its pair index."""
+    """Per-configuration verdicts: collide (N,), minimum clearance (N,) [m], its pair index
+    (N,) (capsule pairs first, then box pairs) and the colliding pairs as a bit mask (N, W)
+    uint64 (bit p of word p // 64: :func:`kinematics.interference.mask_bits`)."""
 
     collide: np.ndarray
     clearance: np.ndarray
     min_pair: np.ndarray
+    mask: np.ndarray
+
+    def colliding_pairs(self, i: int) -> list[int]:
+        """Pair indices colliding in configuration i."""
+        from .interference import mask_bits
+
+        return mask_bits(self.mask[i])
 
 
 def _index_pairs(name: str, a, n_cols: int, limits: tuple[int, int]) -> np.ndarray:
@@ -230,17 +290,16 @@ def check_capsules(
         raise ValueError("boxes: lo must be <= hi on every axis")
     cp = _index_pairs("cap_pairs", cap_pairs, 2, (n_links, n_links))
     bp = _index_pairs("box_pairs", box_pairs, 2, (n_links, bx.shape[0]))
-    fixed = box_poses is None
-    if fixed:
+    moving = np.full(bx.shape[0], box_poses is not None)
+    if box_poses is None:
         poses = np.zeros((1, max(bx.shape[0], 1), 3, 4))
     else:
         poses = np.ascontiguousarray(np.asarray(box_poses, dtype=np.float64))
         if poses.shape != (n, bx.shape[0], 3, 4):
             raise ValueError(f"box_poses: expected ({n}, {bx.shape[0]}, 3, 4), got {poses.shape}")
-    rsum, pclass = np.unique(r[cp[:, 0]] + r[cp[:, 1]], return_inverse=True)
-    rsum = np.ascontiguousarray(rsum, dtype=np.float64)
-    pclass = np.ascontiguousarray(pclass.reshape(-1), dtype=np.int64)
+    rsum, pclass = radius_classes(r, cp)
     collide = np.empty(n, dtype=np.bool_)
+    mask = np.empty((n, mask_words(cp.shape[0] + bp.shape[0])), dtype=np.uint64)
     clear = np.empty(n)
     pair = np.empty(n, dtype=np.int64)
     old = numba.get_num_threads()
@@ -249,10 +308,27 @@ def check_capsules(
     try:
         dynamic = n > 4 * _CHUNK * numba.get_num_threads()
         with numba.parallel_chunksize(1) if dynamic else contextlib.nullcontext():
-            _check_kernel(segs, r, cp, pclass, rsum, bp, bx, poses, fixed, collide, clear, pair)
+            _check_kernel(
+                segs, r, cp, pclass, rsum, bp, bx, poses, moving, collide, mask, clear, pair
+            )
     finally:
         numba.set_num_threads(old)
-    return CapsuleResult(collide, clear, pair)
+    return CapsuleResult(collide, clear, pair, mask)
+
+
+def mask_words(n_pairs: int) -> int:
+    """64-bit words of a pair mask for n_pairs pairs (at least one)."""
+    return max(1, (n_pairs + 63) // 64)
+
+
+def radius_classes(radii: np.ndarray, cap_pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(class_rsum (n_cls,), pclass (P,)): the distinct radius sums of the capsule pairs and
+    each pair's class (the kernels take one square root per class)."""
+    rsum, pclass = np.unique(radii[cap_pairs[:, 0]] + radii[cap_pairs[:, 1]], return_inverse=True)
+    return (
+        np.ascontiguousarray(rsum, dtype=np.float64),
+        np.ascontiguousarray(pclass.reshape(-1), dtype=np.int64),
+    )
 
 
 def paper_cell_inputs(model, q):

@@ -1,27 +1,30 @@
 """A cell of any robots: robot kinds at their mounts, obstacle boxes, the derived pair table,
-link segments in the cell frame and the interference check of :mod:`kinematics.capsule_kernel`.
+link segments in the cell frame and the interference check of :mod:`kinematics.cell_kernel`
+(forward kinematics fused into the pair loop of :mod:`kinematics.capsule_kernel`).
 
 Joint vector of the cell q_all (N, dof): every robot's joints in the order of
 :attr:`Cell.robots`, each robot's in its own order (:attr:`Cell.joint_names` gives
 ``robot.joint``). A mount is the pose of a robot's base frame in the cell frame (3, 4)
 [R | t] [m]: p_cell = R p_base + t. For the paper's cell (:meth:`Cell.from_scene`) q_all
 is the configuration vector of :data:`kinematics.params.Q_FIELDS` and both mounts are the
-identity; its fast path stays the fused kernel of :mod:`kinematics.interference`.
+identity; :mod:`kinematics.cell_kernel` gives it the verdicts of the paper's fused kernel
+(:func:`kinematics.interference.check_batch`) at its speed (``bench/interference.py``).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .capsule_kernel import CapsuleResult, check_capsules
+from .capsule_kernel import CapsuleResult
+from .cell_kernel import CellData, check_cell, pack_cell, pair_details
 from .pairs import AllowedPair, PairTable, derive_pairs
 from .params import Box, ConfigError, Scene
 from .robots import Joint, RobotKind
-from .segments import segment_box_distances, segment_distances
 
 IDENTITY = np.hstack([np.eye(3), np.zeros((3, 1))])
 
@@ -169,35 +172,27 @@ class Cell:
         boxes = [p for p in self.pairs.checked if p.kind == "capsule-box"]
         return [" -- ".join(self.pairs.names(p)) for p in caps + boxes]
 
+    @functools.cached_property
+    def _kernel_data(self) -> CellData:
+        return pack_cell(self)
+
     def check(self, q, *, threads: int | None = None) -> CapsuleResult:
-        """Interference of N configurations (:func:`kinematics.capsule_kernel.check_capsules`);
-        ``min_pair`` indexes :attr:`pair_names`."""
-        segs = self.link_segments(q)
-        cap, box = self._pair_arrays()
-        return check_capsules(segs, self.radii, cap, box, self.box_extents, self.box_poses(q),
-                              threads=threads)  # fmt: skip
+        """Interference of N configurations q (N, dof) [SI]: collide, minimum clearance [m],
+        its pair (indexes :attr:`pair_names`) and the colliding pairs' mask, from the fused
+        kernel :func:`kinematics.cell_kernel.check_cell` (exact, every pair)."""
+        return check_cell(self._kernel_data, q, names=self.joint_names, threads=threads)
 
     def pair_clearances(self, q) -> np.ndarray:
-        """Clearance [m] of every checked pair (N, P) in :attr:`pair_names` order, pair by pair
-        with :func:`kinematics.segments.segment_distances` / ``segment_box_distances``."""
-        segs = self.link_segments(q)
-        poses = self.box_poses(q)
-        ext = self.box_extents
-        r = self.radii
-        cap, box = self._pair_arrays()
-        out = np.empty((segs.shape[0], len(cap) + len(box)))
-        for k, (a, b) in enumerate(cap):
-            d, _, _ = segment_distances(segs[:, a, 0], segs[:, a, 1], segs[:, b, 0], segs[:, b, 1])
-            out[:, k] = d - r[a] - r[b]
-        for k, (a, j) in enumerate(box):
-            rot, t = poses[:, j, :, :3], poses[:, j, :, 3]
-            local = np.einsum("nji,nej->nei", rot, segs[:, a] - t[:, None, :])  # Rᵀ(p - t)
-            n = segs.shape[0]
-            lo = np.broadcast_to(ext[j, :3], (n, 3))
-            hi = np.broadcast_to(ext[j, 3:], (n, 3))
-            d, _ = segment_box_distances(local[:, 0], local[:, 1], lo, hi)
-            out[:, len(cap) + k] = d - r[a]
-        return out
+        """Clearance [m] of every checked pair (N, P) in :attr:`pair_names` order, every pair
+        exactly (:func:`kinematics.cell_kernel.pair_details`)."""
+        return pair_details(self._kernel_data, q, names=self.joint_names)[1]
+
+    def closest_points(self, q) -> np.ndarray:
+        """Closest points (N, P, 2, 3) [m] in the cell frame of every checked pair (in
+        :attr:`pair_names` order) at q (N, dof): on the two capsule axes, or on the link's
+        axis then on the box's surface (inside the box: the axis point itself). The
+        minimum pair's are ``closest_points(q)[i, check(q).min_pair[i]]``."""
+        return pair_details(self._kernel_data, q, names=self.joint_names)[2]
 
 
 def joint_vector(

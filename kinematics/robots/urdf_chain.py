@@ -73,12 +73,9 @@ _CYL_SIDES = 32  # circumscribed polygon of a cylinder's rims in fitted unions
 
 @njit(cache=True, error_model="numpy", inline="always")
 def joint_motion(jtype, value, ax, ay, az):
-    """Motion of a joint as a 12-tuple (R row-major (9), t (3)).
-
-    Revolute: R = cos·I + sin·[u]x + (1 - cos)·u uᵀ, written with each of cos and sin once
-    per entry (tight for intervals); prismatic: t = value·u; fixed: identity. u = (ax, ay,
-    az) unit.
-    """
+    """Motion of a joint as a 12-tuple (R row-major (9), t (3)): :func:`motion` of the
+    joint's (cos, sin, displacement) — revolute (cos value, sin value, 0), prismatic
+    (1, 0, value), fixed (1, 0, 0). u = (ax, ay, az) unit."""
     zero = value * 0.0
     if jtype == REVOLUTE:
         c = math.cos(value)
@@ -92,6 +89,15 @@ def joint_motion(jtype, value, ax, ay, az):
         c = zero + 1.0
         s = zero
         d = zero
+    return motion(c, s, d, ax, ay, az)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def motion(c, s, d, ax, ay, az):
+    """Rotation by the angle of cosine c, sine s about the unit u = (ax, ay, az), then the
+    translation d·u, as a 12-tuple: R = c·I + s·[u]x + (1 - c)·u uᵀ, written with each of c
+    and s once per entry (tight for intervals). The fused cell kernel
+    (:mod:`kinematics.cell_kernel`) calls it with a vectorised sin/cos."""
     return (
         ax * ax + c * (1.0 - ax * ax), ax * ay - c * (ax * ay) - s * az,
         ax * az - c * (ax * az) + s * ay,
