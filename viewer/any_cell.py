@@ -27,10 +27,8 @@ from pathlib import Path
 import numpy as np
 import viser
 
-from kinematics.cell import Cell
 from kinematics.params import DEG, MM
 from kinematics.scene_file import CellFile, load_cell
-from kinematics.segments import segment_box_distances, segment_distances
 
 from . import meshes, palette
 from .poses import IDENTITY_WXYZ, send_pose, wxyz_from_matrix, wxyz_z_to
@@ -68,29 +66,6 @@ class CellSummary:
             lines.append("colliding pairs: none")
         lines.append(f"minimum clearance: {self.min_clearance / MM:.1f} mm ({self.min_pair})")
         return "\n".join(lines)
-
-
-def closest_points(cell: Cell, q: np.ndarray, pair: int) -> np.ndarray:
-    """(2, 3) closest points [m] of checked pair ``pair`` (index into Cell.pair_names) at
-    joint vector q (dof,), on the capsules' axes / the box surface."""
-    segs = cell.link_segments(q[None])[0]
-    cap, box = cell._pair_arrays()
-    if pair < len(cap):
-        a, b = cap[pair]
-        p0, p1, q0, q1 = (x[None] for x in (*segs[a], *segs[b]))
-        _, s, t = segment_distances(p0, p1, q0, q1)
-        pa = segs[a, 0] + s[0] * (segs[a, 1] - segs[a, 0])
-        pb = segs[b, 0] + t[0] * (segs[b, 1] - segs[b, 0])
-        return np.stack([pa, pb])
-    a, j = box[pair - len(cap)]
-    pose = cell.box_poses(q[None])[0, j]
-    rot, tr = pose[:, :3], pose[:, 3]
-    local = (segs[a] - tr) @ rot  # Rᵀ(p - t)
-    ext = cell.box_extents[j]
-    _, t = segment_box_distances(local[None, 0], local[None, 1], ext[None, :3], ext[None, 3:])
-    p = local[0] + t[0] * (local[1] - local[0])
-    on_box = np.clip(p, ext[:3], ext[3:])
-    return np.stack([rot @ p + tr, rot @ on_box + tr])
 
 
 def joint_label(cf: CellFile, k: int) -> str:
@@ -196,7 +171,7 @@ class AnyCellView:
             hit = np.flatnonzero(clear <= 0.0)
             red = self._red(hit)
             k = int(res.min_pair[0])
-            closest = closest_points(self.cell, q, k) if names else np.zeros((2, 3))
+            closest = self.cell.closest_points(q[None])[0, k] if names else np.zeros((2, 3))
             with self.server.atomic():
                 self._pose_links(q)
                 self._pose_urdf(q)
