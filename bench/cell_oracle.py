@@ -1,4 +1,4 @@
-"""Cell verdicts (kinematics.capsule_kernel) against coal on many random poses per shipped
+"""Cell verdicts (Cell.check: kinematics.cell_kernel) against coal on many random poses per shipped
 scene, and the kernel's speed against coal's in the same run.
 
     python bench/cell_oracle.py [--n 1000000] [--scenes paper tripod_ur5 two_pandas]

@@ -20,7 +20,13 @@ Coal runs in worker processes (spawned, one per core). Nothing here asserts on t
     cell, as capsule lists) on the same cell and configurations as ``check_batch``, alone
     and with the link segments computed first, as ratios to ``check_batch``.
 
+  * the any-cell kernel (``kinematics.cell_kernel`` behind ``Cell.check``: forward
+    kinematics fused into the pair loop, every cell) on the paper cell side by side with
+    ``check_batch`` on the same configurations (repeats interleaved), and on the shipped
+    scenes tripod_ur5 and two_pandas (needs ``.[robots]``), 1 thread and all threads.
+
     python bench/interference.py [--n 2000000] [--coal-n 1000000] [--seed 0] [--quick]
+    python bench/interference.py --cells-only [--cell-n 1000000]   # the any-cell rows only
 """
 
 from __future__ import annotations
@@ -425,6 +431,79 @@ def time_capsule_kernel(model, q: np.ndarray, repeat: int) -> dict:
     return out
 
 
+def time_any_cell(model, q: np.ndarray, repeat: int, n_scene: int, seed: int) -> list:
+    """Rows (label, positions/s, check_batch positions/s on the same q or None, pairs) of
+    the any-cell kernel: the paper cell (q as for check_batch) with check_batch timed
+    alternately on the same configurations, then tripod_ur5 and two_pandas on random
+    poses in their joint ranges; each with 1 thread and all threads."""
+    import numba
+
+    from kinematics.cell import Cell
+    from kinematics.config import ASSETS
+    from kinematics.interference import check_batch
+    from kinematics.scene_file import load_cell
+
+    def best_rate(fn, n):
+        fn(1)  # compiled / loaded; warm caches
+        out = {}
+        for threads in (1, None):
+            best = 0.0
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                fn(threads)
+                best = max(best, n / (time.perf_counter() - t0))
+            out[threads] = best
+        return out
+
+    rows = []
+    all_t = f"{numba.config.NUMBA_NUM_THREADS} threads"
+    cell = Cell.from_scene(model.scene)
+    cell.check(q[:1000])
+    check_batch(model, q[:1000])
+    for threads, label in ((1, "threads=1"), (None, all_t)):
+        fused = ours = 0.0
+        for _ in range(repeat):  # interleaved: both see the same load
+            t0 = time.perf_counter()
+            check_batch(model, q, threads=threads)
+            fused = max(fused, len(q) / (time.perf_counter() - t0))
+            t0 = time.perf_counter()
+            cell.check(q, threads=threads)
+            ours = max(ours, len(q) / (time.perf_counter() - t0))
+        pairs = len(cell.pair_names)
+        rows.append((f"paper cell, check_batch, {label}", fused, None, pairs))
+        rows.append((f"paper cell, Cell.check (any-cell), {label}", ours, fused, pairs))
+    res_a, res_b = cell.check(q[:200_000]), check_batch(model, q[:200_000])
+    agree = (int(np.sum(res_a.collide != res_b.collide)),
+             float(np.abs(res_a.clearance - res_b.clearance).max()))  # fmt: skip
+    for name in ("tripod_ur5", "two_pandas"):
+        try:
+            c = load_cell(ASSETS / "scenes" / f"{name}.toml").cell
+        except Exception as e:  # noqa: BLE001 - e.g. example-robot-data missing
+            print(f"  {name}: skipped ({e})")
+            continue
+        rng = np.random.default_rng(seed)
+        lo = np.array([j.lower for j in c.joints])
+        hi = np.array([j.upper for j in c.joints])
+        qc = lo + (hi - lo) * rng.random((n_scene, len(lo)))
+        rates = best_rate(lambda t, c=c, qc=qc: c.check(qc, threads=t), n_scene)
+        for threads, label in ((1, "threads=1"), (None, all_t)):
+            rows.append((f"{name}, Cell.check, {label}", rates[threads], None,
+                         len(c.pair_names)))  # fmt: skip
+    return rows, agree
+
+
+def print_any_cell(rows, agree, n: int, n_scene: int, w: int) -> None:
+    print(f"any-cell kernel (kinematics.cell_kernel, Cell.check) vs check_batch, same run; "
+          f"paper cell N = {n:,} (the configurations above), scenes N = {n_scene:,}; load "
+          f"average {load_average()}")  # fmt: skip
+    print(f"  {'':<{w - 2}} {'positions/s':>12} {'pairs':>6} {'vs check_batch':>15}")
+    for name, rate, ref, pairs in rows:
+        ratio = f"{rate / ref:14.2f}x" if ref else ""
+        print(f"  {name:<{w - 2}} {rate:12.4g} {pairs:6d} {ratio:>15}")
+    print(f"  paper cell, 200,000 configurations: verdict disagreements with check_batch "
+          f"{agree[0]}, largest clearance difference {agree[1] * 1e3:.2g} mm")  # fmt: skip
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=2_000_000, help="configurations for check_batch")
@@ -437,11 +516,15 @@ def main(argv=None) -> None:
     ap.add_argument("--dd-n", type=int, default=200_000,
                     help="configurations for the data-driven capsule kernel")  # fmt: skip
     ap.add_argument("--repeat", type=int, default=3, help="timing repeats (best is kept)")
+    ap.add_argument("--cell-n", type=int, default=400_000,
+                    help="configurations per shipped scene for the any-cell kernel")  # fmt: skip
+    ap.add_argument("--cells-only", action="store_true",
+                    help="only the any-cell kernel rows (no coal, no capsule lists)")  # fmt: skip
     ap.add_argument("--quick", action="store_true", help="small sizes (CI smoke run)")
     args = ap.parse_args(argv)
     if args.quick:
         args.n, args.coal_n, args.coal_all_n, args.repeat = 20_000, 4_000, 1_000, 1
-        args.dd_n = 20_000
+        args.dd_n = args.cell_n = 20_000
 
     import coal
     import llvmlite
@@ -475,6 +558,11 @@ def main(argv=None) -> None:
     print(f"  kernel warm-up (compile or cache load): {t_warm:.1f} s")
     print()
 
+    w = 46
+    if args.cells_only:
+        rows, agree = time_any_cell(model, q, args.repeat, args.cell_n, args.seed)
+        print_any_cell(rows, agree, len(q), args.cell_n, w)
+        return
     ours1, used1 = time_check_batch(model, q, 1, args.repeat)
     oursn, usedn = time_check_batch(model, q, None, args.repeat)
     dd = time_capsule_kernel(model, q[: args.dd_n], args.repeat)
@@ -482,8 +570,8 @@ def main(argv=None) -> None:
     coal_pre = time_coal(model, q[: args.coal_all_n], prefilter=True)
     stats, wall = agreement_run(args.seed, args.coal_n, args.workers)
     coal_wall = stats["n"] / stats["t_coal_wall"]
+    cell_rows, cell_agree = time_any_cell(model, q, args.repeat, args.cell_n, args.seed)
 
-    w = 46
     print(f"{'throughput (same run)':<{w}} {'positions/s':>12} {'vs paper':>9} {'ours/this':>10}")
     rows = [
         (f"check_batch, threads=1 (N = {args.n:,}; used {used1:.2f})", ours1, None),
@@ -518,6 +606,8 @@ def main(argv=None) -> None:
                   f"{fused / rate:9.2f}x")  # fmt: skip
     print(f"  verdict disagreements with check_batch: {dd['disagree']}; largest clearance "
           f"difference {dd['max_diff'] * 1e3:.2g} mm")  # fmt: skip
+    print()
+    print_any_cell(cell_rows, cell_agree, len(q), args.cell_n, w)
     print()
     skipped = stats["pairs_total"] - stats["pairs_coal"]
     print(f"agreement on {stats['n']:,} configurations ({model.n_pairs} pairs each)")

@@ -76,6 +76,7 @@ class CellData:
     cap_body: np.ndarray  # (NC,) int64 global body of each URDF capsule
     cap_ends: np.ndarray  # (NC, 2, 3) capsule ends in the body frame
     ends: np.ndarray  # (L, 2) int64 point rows of each link's segment
+    len2: np.ndarray  # (L,) squared length [m²] of rigid links (NaN: the tripod's legs)
     radii: np.ndarray  # (L,)
     cap_pairs: np.ndarray  # (P, 2)
     pclass: np.ndarray  # (P,)
@@ -103,6 +104,7 @@ def pack_cell(cell: Cell) -> CellData:
     cap_body: list[np.ndarray] = []
     cap_ends: list[np.ndarray] = []
     ends: list[np.ndarray] = []
+    len2: list[np.ndarray] = []  # squared length of links whose length never changes, else NaN
     qcol = pt = box = nb = nc = 0
     for r, m in zip(cell.robots, cell.mounts):
         m = np.asarray(m, dtype=np.float64)
@@ -116,12 +118,18 @@ def pack_cell(cell: Cell) -> CellData:
             ends.append(M.LINK_ENDPOINTS[: len(M.TRIPOD_LINKS)] + pt)
             b0 = box
             box += 1
+            mid = np.array([[(j.lower + j.upper) / 2 for j in r.joints]])
+            seg = r.link_segments(mid)[0]
+            ln = np.sum((seg[:, 1] - seg[:, 0]) ** 2, axis=1)
+            ln[[M.TRIPOD_LINKS.index(f"leg{k}") for k in (1, 2, 3)]] = np.nan
+            len2.append(ln)
             row = [kind, qcol, pt, b0, nb, nb, nc, nc, ident]
         elif isinstance(r, PlanarArmRobot):
-            p = r.params
+            sp = r.params
             kind, n_pts = KIND_PLANAR, 4
-            f[:] = (*p.link_lengths, p.base_height, p.plane_offset, p.lambda_sign)
+            f[:] = (*sp.link_lengths, sp.base_height, sp.plane_offset, sp.lambda_sign)
             ends.append(M.LINK_ENDPOINTS[len(M.TRIPOD_LINKS) :] - 8 + pt)
+            len2.append(np.square(np.asarray(sp.link_lengths, dtype=np.float64)))
             row = [kind, qcol, pt, -1, nb, nb, nc, nc, ident]
         elif isinstance(r, UrdfChain):
             kind = KIND_URDF
@@ -135,6 +143,7 @@ def pack_cell(cell: Cell) -> CellData:
             cap_body.append(r.cap_body + nb)
             cap_ends.append(r.cap_ends)
             ends.append(pt + np.arange(2 * n_c).reshape(n_c, 2))
+            len2.append(np.sum((r.cap_ends[:, 1] - r.cap_ends[:, 0]) ** 2, axis=1))
             row = [kind, qcol, pt, -1, nb, nb + n_b, nc, nc + n_c, ident]
             nb += n_b
             nc += n_c
@@ -165,6 +174,7 @@ def pack_cell(cell: Cell) -> CellData:
         cap_body=arr(cap_body, (0,), np.int64),
         cap_ends=arr(cap_ends, (0, 2, 3), np.float64),
         ends=arr(ends, (0, 2), np.int64),
+        len2=arr(len2, (0,), np.float64),
         radii=np.ascontiguousarray(radii),
         cap_pairs=np.ascontiguousarray(cap, dtype=np.int64),
         pclass=pclass,
@@ -326,8 +336,8 @@ def _fk_chunk(
 @njit(cache=True, error_model="numpy", parallel=True)
 def _cell_kernel(
     q, rob_i, rob_f, mounts, body_i, body_f, body_origin, cap_body, cap_ends, n_points, ends,
-    radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, moving, collide, mask, clear,
-    pair, nonfinite,
+    len2, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, moving, collide, mask,
+    clear, pair, nonfinite,
 ):  # fmt: skip
     """Blocks of chunks in parallel (numba prange), see :func:`_cell_block`."""
     n_chunks = (q.shape[0] + _CHUNK - 1) // _CHUNK
@@ -335,21 +345,22 @@ def _cell_kernel(
     for blk in prange(n_blocks):
         _cell_block(
             q, (n_chunks * blk) // n_blocks, (n_chunks * (blk + 1)) // n_blocks, rob_i, rob_f,
-            mounts, body_i, body_f, body_origin, cap_body, cap_ends, n_points, ends, radii,
-            cap_pairs, pclass, class_rsum, box_pairs, boxes, moving, collide, mask, clear,
-            pair, nonfinite,
+            mounts, body_i, body_f, body_origin, cap_body, cap_ends, n_points, ends, len2,
+            radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, moving, collide, mask,
+            clear, pair, nonfinite,
         )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _cell_block(
     q, c0, c1, rob_i, rob_f, mounts, body_i, body_f, body_origin, cap_body, cap_ends,
-    n_points, ends, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, moving, collide,
-    mask, clear, pair, nonfinite,
+    n_points, ends, len2, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, moving,
+    collide, mask, clear, pair, nonfinite,
 ):  # fmt: skip
     """Chunks c0..c1-1 of _CHUNK configurations (a short last chunk padded with copies of
     its last row): finiteness count, :func:`_fk_chunk`, link directions, then
-    :func:`kinematics.capsule_kernel.pair_chunk`."""
+    :func:`kinematics.capsule_kernel.pair_chunk`. Rigid links take |D|² from len2 (set
+    once), as the paper's kernel does."""
     n = q.shape[0]
     dof = q.shape[1]
     n_links = ends.shape[0]
@@ -370,6 +381,9 @@ def _cell_block(
     bestp = np.empty(_CHUNK, dtype=np.int64)
     msk = np.empty((words, _CHUNK), dtype=np.uint64)
     qb = np.empty((_CHUNK, dof))
+    for L in range(n_links):
+        A[L, :] = len2[L]
+        IA[L, :] = inverse_or_zero(len2[L])
     for c in range(c0, c1):
         i0 = c * _CHUNK
         m = min(_CHUNK, n - i0)
@@ -401,7 +415,10 @@ def _cell_block(
                 D[L, 0, i] = dx
                 D[L, 1, i] = dy
                 D[L, 2, i] = dz
-                aa = dx * dx + dy * dy + dz * dz
+            if len2[L] == len2[L]:
+                continue  # rigid: A, IA set once
+            for i in range(_CHUNK):
+                aa = D[L, 0, i] * D[L, 0, i] + D[L, 1, i] * D[L, 1, i] + D[L, 2, i] * D[L, 2, i]
                 A[L, i] = aa
                 IA[L, i] = inverse_or_zero(aa)
         pair_chunk(
@@ -460,8 +477,8 @@ def check_cell(
             _cell_kernel(
                 q, data.rob_i, data.rob_f, data.mounts, data.body_i, data.body_f,
                 data.body_origin, data.cap_body, data.cap_ends, data.n_points, data.ends,
-                data.radii, data.cap_pairs, data.pclass, data.class_rsum, data.box_pairs,
-                data.boxes, data.moving, collide, mask, clear, pair, nonfinite,
+                data.len2, data.radii, data.cap_pairs, data.pclass, data.class_rsum,
+                data.box_pairs, data.boxes, data.moving, collide, mask, clear, pair, nonfinite,
             )  # fmt: skip
     finally:
         numba.set_num_threads(old)

@@ -1,4 +1,4 @@
-"""The Cell's verdicts (kinematics.capsule_kernel) against coal on random poses of every
+"""The Cell's verdicts (Cell.check: kinematics.cell_kernel) against coal on random poses of every
 shipped scene (10⁴ each; bench/cell_oracle.py runs 10⁶)."""
 
 from __future__ import annotations
