@@ -263,9 +263,11 @@ def _fk_chunk(
                     ex[2] - t[2], ey[2] - t[2], ez[2] - t[2],
                     t[0], t[1], t[2],
                 )  # fmt: skip
-                if rob_i[r, R_IDENT] == 0:
-                    f1 = compose(mt, f1)
                 _store(BP, kb, i, f1)
+            if rob_i[r, R_IDENT] == 0:  # a loop of its own: no branch in the loop above
+                kb = rob_i[r, R_BOX0]
+                for i in range(m):
+                    _store(BP, kb, i, compose(mt, _frame(BP, kb, i)))
             n_pts = 8
         elif kind == KIND_PLANAR:
             s1, s2, s3, zb, off, lsign = (
