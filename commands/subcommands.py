@@ -254,7 +254,14 @@ def _placement(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="certified: proven_safe / proven_intersect / undecided with evidence (default for "
         "placements); paper: condition (56) on the voxel sets, safe / possible / intersect "
-        "(default for --map, the only criterion of the map so far)",
+        "(default for --map; --map --criterion certified gives the proven map)",
+    )
+    p.add_argument(
+        "--refine",
+        action="store_true",
+        help="certified criterion: settle undecided verdicts by bisection of the covering "
+        "boxes near the closest pair (budget: 200 000 boxes or 2 s per placement) and a "
+        "longer witness search",
     )
     p.add_argument("--layers", default=None, help="directory of covering layers")
     p.add_argument("--out", default="out", help="directory for the map files (default ./out)")
@@ -291,10 +298,14 @@ def _placement(sub: argparse._SubParsersAction) -> None:
                               + " — run `multirobot covering` first")  # fmt: skip
         which = "certain" if args.certain else "possible"
         criterion = args.criterion or ("paper" if args.map else "certified")
-        if criterion == "certified" and (args.map or args.certain):
-            raise ConfigError("--criterion certified: proofs use the possible areas of "
-                              "single placements; the map and --certain take --criterion "
-                              "paper")  # fmt: skip
+        if criterion == "certified" and args.certain:
+            raise ConfigError("--criterion certified: proofs use the possible areas; "
+                              "--certain takes --criterion paper")  # fmt: skip
+        if args.refine and criterion != "certified":
+            raise ConfigError("--refine: only with --criterion certified")
+        if criterion == "certified" and args.map and args.swept:
+            raise ConfigError("--map --criterion certified: at the scene pose's tilt only "
+                              "(not --swept)")  # fmt: skip
         tri, ser = placement_areas(scene, layers, swept=args.swept, which=which)
         checker = PlacementChecker(scene, tri, ser, diagonal=args.diagonal)
         out: dict = {"scene": scene.name, "tripod_area": "swept" if args.swept else
@@ -319,26 +330,34 @@ def _placement(sub: argparse._SubParsersAction) -> None:
             xs = np.arange(xr[0], xr[1] + 1e-9, xr[2]) * MM
             ys = np.arange(yr[0], yr[1] + 1e-9, yr[2]) * MM
             lams = np.array(lams_deg, dtype=float) * DEG
-            bar = TqdmProgress("placement map", disable=args.quiet)
-            try:
-                dist = checker.map(xs, ys, lams, progress=bar)
-            finally:
-                bar.close()
             outdir = Path(args.out)
-            outdir.mkdir(parents=True, exist_ok=True)
-            npz = outdir / f"placement_map_{scene.name}.npz"
-            save_map(npz, scene, xs, ys, lams, dist, checker.threshold,
-                     tripod_area=out["tripod_area"], voxels=which)  # fmt: skip
-            data = load_map(npz)
-            counts = {k: int((data["verdict"] == c).sum()) for c, k in enumerate(
-                ("intersect", "possible", "safe"))}  # fmt: skip
-            out["map"] = {"file": str(npz), "placements": int(dist.size), **counts}
-            try:
-                png = outdir / f"placement_map_{scene.name}.png"
-                render_map_png(png, data)
-                out["map"]["png"] = str(png)
-            except RuntimeError as exc:
-                out["map"]["png"] = f"not written: {exc}"
+            if criterion == "certified":
+                from .proof_map import run_proof_map
+
+                out["criterion"] = criterion
+                out["map"] = run_proof_map(scene, layers, xs, ys, lams, outdir,
+                                           refine=args.refine, quiet=args.quiet)  # fmt: skip
+                verdicts.append(out["map"]["undecided"] == out["map"]["proven_intersect"] == 0)
+            else:
+                bar = TqdmProgress("placement map", disable=args.quiet)
+                try:
+                    dist = checker.map(xs, ys, lams, progress=bar)
+                finally:
+                    bar.close()
+                outdir.mkdir(parents=True, exist_ok=True)
+                npz = outdir / f"placement_map_{scene.name}.npz"
+                save_map(npz, scene, xs, ys, lams, dist, checker.threshold,
+                         tripod_area=out["tripod_area"], voxels=which)  # fmt: skip
+                data = load_map(npz)
+                counts = {k: int((data["verdict"] == c).sum()) for c, k in enumerate(
+                    ("intersect", "possible", "safe"))}  # fmt: skip
+                out["map"] = {"file": str(npz), "placements": int(dist.size), **counts}
+                try:
+                    png = outdir / f"placement_map_{scene.name}.png"
+                    render_map_png(png, data)
+                    out["map"]["png"] = str(png)
+                except RuntimeError as exc:
+                    out["map"]["png"] = f"not written: {exc}"
         else:
             if args.x_mm is not None or args.y_mm is not None or args.lambda_deg is not None:
                 if None in (args.x_mm, args.y_mm, args.lambda_deg):
@@ -377,7 +396,7 @@ def _placement(sub: argparse._SubParsersAction) -> None:
                     key = None if args.swept else phi
                     if key not in provers:
                         provers[key] = prover_for(scene, layers, swept=args.swept, phi=phi)
-                    proof = provers[key].prove(x, y, lam).as_dict()
+                    proof = provers[key].prove(x, y, lam, refine=args.refine).as_dict()
                     proof["phi_deg"] = None if args.swept else phi / DEG
                     verdicts.append(proof["verdict"] == "proven_safe")
                     entry.update(verdict=proof["verdict"], ms=proof["seconds"] * 1e3,
@@ -409,7 +428,14 @@ def _placement(sub: argparse._SubParsersAction) -> None:
                 else:
                     lines.append(head + f"Δ = {c['distance_mm']:.1f} mm -> {c['verdict']}{exp} "
                                  f"[{c['ms']:.1f} ms]")  # fmt: skip
-            if "map" in out:
+            if "map" in out and out.get("criterion") == "certified":
+                m = out["map"]
+                lines.append(f"  proven map: {m['placements']} placements — proven_safe "
+                             f"{m['proven_safe']}, proven_intersect {m['proven_intersect']}, "
+                             f"undecided {m['undecided']} ({m['undecided_percent']:.2f} %) in "
+                             f"{m['seconds']:.1f} s ({m['placements_per_s']:.0f} placements/s)")
+                lines.append(f"  wrote {m['file']} and {m['png']}")
+            elif "map" in out:
                 m = out["map"]
                 lines.append(f"  map: {m['placements']} placements — safe {m['safe']}, possible "
                              f"{m['possible']}, intersect {m['intersect']}")  # fmt: skip

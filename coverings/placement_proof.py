@@ -120,11 +120,17 @@ class PlacementProof:
             "witness": self.witness,
             "seconds": self.seconds,
         }
+        if "refine" in self.stats:
+            out["refinement"] = self.stats["refine"]
         if self.verdict == UNDECIDED:
             out["refine"] = (
-                "bisect the covering boxes near the closest pair (smaller δ) to raise the bound, "
-                "or search longer for a witness"
-            )
+                f"the bound is {self.gap * 1e3:.1f} mm short of the radii sum"
+                + ("" if "refine" in self.stats else
+                   "; `--refine` (bisection of the covering boxes near the closest pair, "
+                   "and a longer witness search from them) may settle it")
+                + ("; refinement stopped: " + self.stats["refine"]["stopped"]
+                   if "refine" in self.stats else "")
+            )  # fmt: skip
         return out
 
 
@@ -260,7 +266,7 @@ class PlacementProver:
         q = np.zeros((len(qt), 10))
         q[:, :4] = qt
         q[:, 4:7] = qs
-        q[:, 7:] = (x_s, y_s, lam)
+        q[:, 7:] = np.column_stack(np.broadcast_arrays(x_s, y_s, lam))  # one or (N,) each
         seg = link_segments(self._model_t, q)  # (N, 13, 2, 3)
         a = np.repeat(np.arange(_N_T), N_LINKS - _N_T)
         b = np.tile(np.arange(_N_T, N_LINKS), _N_T)
@@ -284,15 +290,22 @@ class PlacementProver:
         return ok
 
     def witness(self, x_s: float, y_s: float, lam: float, *, rounds: int = 40,
-                pairs: int = 4000) -> tuple[dict | None, float]:  # fmt: skip
+                pairs: int = 4000, seeds=None) -> tuple[dict | None, float]:  # fmt: skip
         """(witness or None, smallest clearance found [m]): random pairs of the tables, then
-        a local search from the best pairs that only accepts feasible configurations."""
+        a local search from the best pairs that only accepts feasible configurations.
+        ``seeds`` (k, 3) (z, ψ, θ): more tripod starting points (the feasible ones are used,
+        each with random serial configurations)."""
         rng = self._rng
         if not len(self.tripod_q) or not len(self.serial_q):
             return None, math.inf  # no feasible configuration sampled: no witness
         it = rng.integers(0, len(self.tripod_q), pairs)
         js = rng.integers(0, len(self.serial_q), pairs)
         qt, qs = self.tripod_q[it], self.serial_q[js]
+        if seeds is not None and len(seeds):
+            st = self._tripod_q(np.repeat(np.asarray(seeds, dtype=np.float64), 16, 0))[:, :4]
+            st = st[self._feasible_tripod(st)]
+            qt = np.concatenate([qt, st])
+            qs = np.concatenate([qs, self.serial_q[rng.integers(0, len(self.serial_q), len(st))]])
         d, _ = self._clearance(qt, qs, x_s, y_s, lam)
         keep = np.argsort(d)[:32]
         qt, qs, d = qt[keep].copy(), qs[keep].copy(), d[keep]
@@ -341,18 +354,60 @@ class PlacementProver:
 
     # ------------------------------------------------------------------ the verdict
 
-    def prove(self, x_s: float, y_s: float, lam: float, *, search: bool = True) -> PlacementProof:
-        """The certified verdict for one placement (SI)."""
+    def prove(self, x_s: float, y_s: float, lam: float, *, search: bool = True,
+              refine: bool = False, budget: dict | None = None) -> PlacementProof:  # fmt: skip
+        """The certified verdict for one placement (SI). ``refine``: an undecided verdict
+        gets :meth:`refine` (bisection; ``budget`` = max_boxes / max_seconds) and a longer
+        witness search from the boxes nearest the serial area."""
         t0 = time.perf_counter()
         lb, closest, n_pairs = self.lower_bound(x_s, y_s, lam)
-        stats = {"pairs_evaluated": n_pairs}
+        stats: dict = {"pairs_evaluated": n_pairs}
         if lb > self.radii:
             return PlacementProof(PROVEN_SAFE, lb, self.radii, closest, None, math.inf,
                                   time.perf_counter() - t0, stats)  # fmt: skip
         w, best = self.witness(x_s, y_s, lam) if search else (None, math.inf)
+        if w is None and refine:
+            ref = self.refine(x_s, y_s, lam, **(budget or {}))
+            stats["refine"] = ref.as_dict(self.radii)
+            if ref.settled:
+                return PlacementProof(PROVEN_SAFE, ref.lower_bound, self.radii, closest, None,
+                                      best, time.perf_counter() - t0, stats)  # fmt: skip
+            lb = max(lb, ref.lower_bound)  # both bound the same distance
+            if search:
+                w, b2 = self.witness(x_s, y_s, lam, rounds=120, pairs=8000, seeds=ref.seeds)
+                best = min(best, b2)
         verdict = PROVEN_INTERSECT if w is not None else UNDECIDED
         return PlacementProof(verdict, lb, self.radii, closest, w, best,
                               time.perf_counter() - t0, stats)  # fmt: skip
+
+
+    def refine(self, x_s: float, y_s: float, lam: float, **budget):
+        """Bisection of the covering's boxes near the serial area for a placement
+        (:meth:`coverings.placement_refine.BoxRefiner.refine_bound`; the covering is computed
+        once, on first use). At one tilt only (not the swept area)."""
+        if self.phi is None:
+            raise ConfigError("--refine: the swept area (--swept) is not refined; refine at "
+                              "one tilt")  # fmt: skip
+        if getattr(self, "_refiner", None) is None:
+            from .placement_refine import BoxRefiner, coarse_cover
+
+            self._refiner = BoxRefiner(self.scene, coarse_cover(self.scene))
+            self._all_t = self.index.voxels.to_points() + self.off_t
+            self._all_tree = cKDTree(self._all_t)
+        rot, t = self._relative(x_s, y_s, lam)
+        cs = self.centres_s @ rot.T + t
+        # the area's voxels within the radii sum of a pixel (exact cube-square distance)
+        reach = self.radii + self._rho + 1e-9
+        lists = self._all_tree.query_ball_point(cs, reach)
+        si = np.repeat(np.arange(len(cs)), [len(v) for v in lists])
+        close = np.empty((0, 3))
+        if len(si):
+            ti = np.concatenate([np.asarray(v, dtype=np.int64) for v in lists])
+            d = cube_square_distances(self._all_t[ti], cs[si], rot, self.delta)
+            close = self._all_t[np.unique(ti[d - PROOF_SLACK <= self.radii])]
+        ref = self._refiner.refine_bound(self.centres_s, rot, t, self.delta, self.radii, close,
+                                         **budget)  # fmt: skip
+        return ref
 
 
 def prover_for(scene: Scene, layers: dict, *, swept: bool = False, phi: float | None = None,

@@ -1,0 +1,343 @@
+"""The placement map with proofs (issue 16): proven_safe / proven_intersect / undecided for
+every placement of a grid, at one tilt (frame 1 area of :class:`PlacementProver`).
+
+Fast pass, per placement (numba, :func:`_bound_kernel` and :func:`_witness_kernel`):
+
+* **bound**: every serial pixel centre c is moved into frame 1 and looked up in the tripod
+  area's exact distance transform (lattice voxel v of c: |c − v| ≤ √3δ/2); with e the
+  smallest voxel-centre distance found, every cube of the area is at least
+  e − √3δ − √2δ/2 from every pixel square (cube and square circumradii) — proven_safe when
+  that exceeds the radii sum (less PROOF_SLACK). Centres beyond the indexed box count as
+  ``margin`` away.
+* **witness**: points along the link axes of the prover's feasible configuration tables
+  (tripod: one point kept per cell of a grid of side :data:`WITNESS_CELL` in frame 1;
+  serial: one per cell of the arm's plane) — a serial point that falls in a cell holding a
+  tripod point within the radii sum (less PROOF_SLACK) is a witness pair; every witness of
+  the map is re-checked by the exact capsule distance of the two configurations.
+
+Cells left undecided then get the exact cube-square bound (:meth:`PlacementProver
+.lower_bound`) and, with ``refine``, the full verdict with bisection
+(:meth:`PlacementProver.prove` with ``refine=True``). The map equals single verdicts where
+both are decided (they are proofs; a test compares them at sampled cells).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit, prange
+
+from kinematics.interference import link_segments
+from kinematics.model import N_LINKS
+from kinematics.params import MM, Scene
+from kinematics.serial import serial_frame_pose
+
+from .npz_file import CoveringFileError, read_verified, write_verified
+from .placement_proof import (
+    PROOF_SLACK,
+    PROOF_VERDICTS,
+    PROVEN_INTERSECT,
+    PROVEN_SAFE,
+    UNDECIDED,
+    PlacementProver,
+)
+
+#: verdict codes of the map (colours red, amber, green as the paper criterion's map)
+CODES = {PROVEN_INTERSECT: 0, UNDECIDED: 1, PROVEN_SAFE: 2}
+#: [m] cell of the witness grids (a tripod and a serial point in one cell are ≤ √3·10 mm apart)
+WITNESS_CELL = 0.01
+_POINTS_PER_LINK = 9
+
+
+@njit(cache=True, parallel=True)
+def _bound_kernel(pts, rots, trans, off, inv_d, edt, origin, margin, out):
+    """out[p] = smallest voxel-centre distance [voxels, squared] from the lattice voxels of
+    pts moved by placement p (rots (P, 3, 3), trans (P, 3)) to the set; margin² if none in
+    the index."""
+    nx, ny, nz = edt.shape
+    for p in prange(rots.shape[0]):
+        best = margin
+        r = rots[p]
+        t = trans[p]
+        for k in range(pts.shape[0]):
+            x = r[0, 0] * pts[k, 0] + r[0, 1] * pts[k, 1] + r[0, 2] * pts[k, 2] + t[0]
+            y = r[1, 0] * pts[k, 0] + r[1, 1] * pts[k, 1] + r[1, 2] * pts[k, 2] + t[1]
+            z = r[2, 0] * pts[k, 0] + r[2, 1] * pts[k, 1] + r[2, 2] * pts[k, 2] + t[2]
+            i = np.int64(math.floor((x - off[0]) * inv_d + 0.5)) - origin[0]
+            j = np.int64(math.floor((y - off[1]) * inv_d + 0.5)) - origin[1]
+            m = np.int64(math.floor((z - off[2]) * inv_d + 0.5)) - origin[2]
+            if 0 <= i < nx and 0 <= j < ny and 0 <= m < nz:
+                v = edt[i, j, m]
+                if v < best:
+                    best = v
+                    if best == 0.0:
+                        break
+        out[p] = best
+
+
+@njit(cache=True, parallel=True)
+def _witness_kernel(spts, rots, trans, grid, g_org, inv_c, tpts, lim2, out):
+    """out[p] = (serial point, tripod point) indices of a pair within √lim2 [m] for
+    placement p, or (-1, -1): serial points spts (n, 3) in the arm's plane frame are moved
+    into frame 1 and looked up in the tripod points' cell grid."""
+    gx, gy, gz = grid.shape
+    for p in prange(rots.shape[0]):
+        out[p, 0] = -1
+        out[p, 1] = -1
+        r = rots[p]
+        t = trans[p]
+        for k in range(spts.shape[0]):
+            x = r[0, 0] * spts[k, 0] + r[0, 1] * spts[k, 1] + r[0, 2] * spts[k, 2] + t[0]
+            y = r[1, 0] * spts[k, 0] + r[1, 1] * spts[k, 1] + r[1, 2] * spts[k, 2] + t[1]
+            z = r[2, 0] * spts[k, 0] + r[2, 1] * spts[k, 1] + r[2, 2] * spts[k, 2] + t[2]
+            i = np.int64(math.floor(x * inv_c)) - g_org[0]
+            j = np.int64(math.floor(y * inv_c)) - g_org[1]
+            m = np.int64(math.floor(z * inv_c)) - g_org[2]
+            if 0 <= i < gx and 0 <= j < gy and 0 <= m < gz:
+                q = grid[i, j, m]
+                if q >= 0:
+                    d2 = (x - tpts[q, 0]) ** 2 + (y - tpts[q, 1]) ** 2 + (z - tpts[q, 2]) ** 2
+                    if d2 <= lim2:
+                        out[p, 0] = k
+                        out[p, 1] = q
+                        break
+
+
+def _first_per_cell(pts: np.ndarray, cell: float) -> np.ndarray:
+    """Indices of the first point of each grid cell."""
+    key = np.floor(pts / cell).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return np.sort(first)
+
+
+class ProofMap:
+    """Witness tables of a :class:`PlacementProver` for maps (built once)."""
+
+    def __init__(self, prover: PlacementProver):
+        if prover.phi is None:
+            raise ValueError("the proven map is at one tilt (frame-1 area); not swept")
+        self.prover = prover
+        sc = prover.scene
+        t = np.linspace(0.0, 1.0, _POINTS_PER_LINK)
+        # tripod link points in frame 1 (the tables are feasible configurations)
+        q = prover._tripod_q(prover.tripod_q[:, :3])
+        seg = link_segments(prover._model_t, q)[:, : N_LINKS - 3]  # (n, 10, 2, 3) frame 0
+        pts = seg[:, :, None, 0] + t[None, None, :, None] * (seg[:, :, None, 1] - seg[:, :, None, 0])
+        pts = (pts - prover.t_t) @ prover.rot_t  # frame 0 -> frame 1: rotᵀ (p - t)
+        cfg = np.repeat(np.arange(len(q)), (N_LINKS - 3) * len(t))
+        lnk = np.tile(np.repeat(np.arange(N_LINKS - 3), len(t)), len(q))
+        flat = pts.reshape(-1, 3)
+        keep = _first_per_cell(flat, WITNESS_CELL)
+        self.tpts = np.ascontiguousarray(flat[keep])
+        self.t_cfg, self.t_link = cfg[keep], lnk[keep]
+        key = np.floor(self.tpts / WITNESS_CELL).astype(np.int64)
+        self.g_org = key.min(0)
+        self.grid = np.full(tuple(key.max(0) - self.g_org + 1), -1, dtype=np.int64)
+        self.grid[tuple((key - self.g_org).T)] = np.arange(len(key))
+        # serial link points in the arm's plane frame (placement (0, 0, 0))
+        qs = np.zeros((len(prover.serial_q), 10))
+        qs[:, :4] = prover.tripod_q[0]
+        qs[:, 4:7] = prover.serial_q
+        segs = link_segments(prover._model_t, qs)[:, N_LINKS - 3 :]  # (n, 3, 2, 3) frame 0
+        sp = segs[:, :, None, 0] + t[None, None, :, None] * (segs[:, :, None, 1] - segs[:, :, None, 0])
+        rot0, t0 = serial_frame_pose(sc.serial, 0.0, 0.0, 0.0)
+        sp = ((sp - t0) @ rot0).reshape(-1, 3)
+        s_cfg = np.repeat(np.arange(len(qs)), 3 * len(t))
+        s_lnk = np.tile(np.repeat(np.arange(3), len(t)), len(qs))
+        keep = _first_per_cell(sp, WITNESS_CELL / 2)
+        self.spts = np.ascontiguousarray(sp[keep])
+        self.s_cfg, self.s_link = s_cfg[keep], s_lnk[keep]
+
+    def _poses(self, xs, ys, lam):
+        pr = self.prover
+        rots, trans = [], []
+        for x in xs:
+            for y in ys:
+                r, t = pr._relative(float(x), float(y), float(lam))
+                rots.append(r)
+                trans.append(t)
+        return np.ascontiguousarray(rots), np.ascontiguousarray(trans)
+
+    def fast(self, xs, ys, lams, *, progress: Callable[[float, str], None] | None = None):
+        """(verdict codes (nl, nx, ny) int8, lower bound [m] (nl, nx, ny), witness pairs
+        (nl, nx, ny, 2) configuration indices (tripod, serial table), -1 for none)."""
+        pr = self.prover
+        d = pr.delta
+        idx = pr.index
+        shape = (len(lams), len(xs), len(ys))
+        code = np.full(shape, CODES[UNDECIDED], dtype=np.int8)
+        lb = np.empty(shape)
+        wit = np.full((*shape, 2), -1, dtype=np.int64)
+        loss = math.sqrt(3.0) * d + math.sqrt(2.0) / 2 * d
+        margin2 = (idx.margin / d) ** 2
+        lim2 = (pr.radii - PROOF_SLACK) ** 2
+        for a, lam in enumerate(lams):
+            rots, trans = self._poses(xs, ys, lam)
+            e2 = np.empty(len(rots))
+            _bound_kernel(pr.centres_s, rots, trans, pr.off_t, 1.0 / d, idx.edt, idx.origin,
+                          margin2, e2)  # fmt: skip
+            bound = np.maximum(np.sqrt(e2) * d - loss - PROOF_SLACK, 0.0)
+            pairs = np.empty((len(rots), 2), dtype=np.int64)
+            _witness_kernel(self.spts, rots, trans, self.grid, self.g_org,
+                            1.0 / WITNESS_CELL, self.tpts, lim2, pairs)  # fmt: skip
+            c = np.full(len(rots), CODES[UNDECIDED], dtype=np.int8)
+            c[bound > pr.radii] = CODES[PROVEN_SAFE]
+            hit = np.flatnonzero(pairs[:, 0] >= 0)
+            if len(hit):  # re-check each witness by the exact capsule distance
+                qt = pr.tripod_q[self.t_cfg[pairs[hit, 1]]]
+                qs = pr.serial_q[self.s_cfg[pairs[hit, 0]]]
+                xy = np.array([(x, y) for x in xs for y in ys])[hit]
+                ok = np.zeros(len(hit), dtype=bool)
+                for k, (x, y) in enumerate(xy):
+                    cl, _ = pr._clearance(qt[k : k + 1], qs[k : k + 1], x, y, float(lam))
+                    ok[k] = cl[0] <= -PROOF_SLACK
+                c[hit[ok]] = CODES[PROVEN_INTERSECT]
+                w = wit[a].reshape(-1, 2)
+                w[hit[ok], 0] = self.t_cfg[pairs[hit[ok], 1]]
+                w[hit[ok], 1] = self.s_cfg[pairs[hit[ok], 0]]
+            code[a] = c.reshape(len(xs), len(ys))
+            lb[a] = bound.reshape(len(xs), len(ys))
+            if progress is not None:
+                progress((a + 1) / len(lams), f"λ = {math.degrees(lam):.0f}°")
+        return code, lb, wit
+
+    def map(self, xs, ys, lams, *, refine: bool = False,
+            progress: Callable[[float, str], None] | None = None) -> dict:  # fmt: skip
+        """The proven map: {"verdict" (nl, nx, ny) int8 codes (:data:`CODES`), "lower_bound"
+        [m], "counts", "seconds", "refined" (cells that got the exact bound or bisection)}."""
+        t0 = time.perf_counter()
+        xs, ys, lams = (np.asarray(v, dtype=np.float64) for v in (xs, ys, lams))
+        code, lb, _ = self.fast(xs, ys, lams, progress=progress)
+        t_fast = time.perf_counter() - t0
+        pr = self.prover
+        und = np.argwhere(code == CODES[UNDECIDED])
+        exact = 0
+        refined = 0
+        for a, i, j in und:  # the exact cube-square bound (still fast)
+            b = pr.lower_bound(float(xs[i]), float(ys[j]), float(lams[a]))[0]
+            exact += 1
+            lb[a, i, j] = max(lb[a, i, j], b)
+            if b > pr.radii:
+                code[a, i, j] = CODES[PROVEN_SAFE]
+        if refine:
+            und = np.argwhere(code == CODES[UNDECIDED])
+            for n, (a, i, j) in enumerate(und):
+                p = pr.prove(float(xs[i]), float(ys[j]), float(lams[a]), refine=True)
+                refined += 1
+                code[a, i, j] = CODES[p.verdict]
+                lb[a, i, j] = max(lb[a, i, j], p.lower_bound)
+                if progress is not None and n % 20 == 0:
+                    progress(n / len(und), f"refining {n} of {len(und)}")
+        counts = {v: int((code == CODES[v]).sum()) for v in PROOF_VERDICTS}
+        return {"x": xs, "y": ys, "lam": lams, "verdict": code, "lower_bound": lb,
+                "counts": counts, "seconds": time.perf_counter() - t0,
+                "fast_seconds": t_fast, "exact_bounds": exact, "refined": refined}  # fmt: skip
+
+
+PROOF_MAP_SCHEMA = "multirobot.placement_proof_map"
+PROOF_MAP_SCHEMA_VERSION = 1
+_ARRAYS = ("x", "y", "lam", "lower_bound", "verdict")
+_RECOMPUTE = "recompute it with `multirobot placement --map --criterion certified`"
+
+
+def _params_hash(scene: Scene) -> str:
+    return scene.geometry_hash("tripod", "serial", "covering")
+
+
+def save_proof_map(path, scene: Scene, m: dict, radii: float, **meta) -> None:
+    """The proven map -> npz (schema, units, δ, parameter and content hashes, no pickle): x
+    (nx,), y (ny,) [m], lam (nl,) [rad], lower_bound (nl, nx, ny) [m], verdict int8 codes."""
+    info = {
+        **meta,
+        "schema": PROOF_MAP_SCHEMA,
+        "schema_version": PROOF_MAP_SCHEMA_VERSION,
+        "units": "m, rad",
+        "scene": scene.name,
+        "params_hash": _params_hash(scene),
+        "delta": scene.covering.delta,
+        "radii_sum": radii,
+        "criterion": "certified",
+        "verdict_codes": dict(CODES),
+        "counts": m["counts"],
+    }
+    arrays = {k: np.asarray(m[k], dtype=np.float64) for k in ("x", "y", "lam", "lower_bound")}
+    arrays["verdict"] = np.asarray(m["verdict"], dtype=np.int8)
+    write_verified(path, info, arrays)
+
+
+def load_proof_map(path, scene: Scene | None = None) -> dict:
+    """Read a map of :func:`save_proof_map`; raises
+    :class:`~coverings.npz_file.CoveringFileError` if missing, damaged, edited or stale."""
+    meta, data = read_verified(
+        path, schema=PROOF_MAP_SCHEMA, version=PROOF_MAP_SCHEMA_VERSION, names=_ARRAYS,
+        what="proven placement map file", remedy=_RECOMPUTE,
+    )  # fmt: skip
+    x, y, lam, lb, ver = (data[k] for k in _ARRAYS)
+    radii = meta.get("radii_sum")
+    why = None
+    if any(v.dtype != np.float64 for v in (x, y, lam, lb)) or ver.dtype != np.int8:
+        why = "array dtypes"
+    elif not (x.ndim == y.ndim == lam.ndim == 1) or lb.shape != (len(lam), len(x), len(y)) \
+            or ver.shape != lb.shape:  # fmt: skip
+        why = f"array shapes x {x.shape}, y {y.shape}, lam {lam.shape}, verdict {ver.shape}"
+    elif not np.isin(ver, list(CODES.values())).all():
+        why = "verdict codes"
+    elif not isinstance(radii, (int, float)) or isinstance(radii, bool):
+        why = f"radii_sum {radii!r}"
+    elif not (lb[ver == CODES[PROVEN_SAFE]] > radii).all():
+        why = "a proven_safe cell whose lower bound does not exceed the radii sum"
+    if why is not None:
+        raise CoveringFileError(f"{path}: damaged — {why}; {_RECOMPUTE}")
+    if scene is not None and meta.get("params_hash") != _params_hash(scene):
+        raise CoveringFileError(f"{path}: stale — computed from other tripod/serial/covering "
+                                f"parameters than scene {scene.name!r}; {_RECOMPUTE}")  # fmt: skip
+    return {"x": x, "y": y, "lam": lam, "lower_bound": lb, "verdict": ver, "meta": meta}
+
+
+def render_proof_map_png(path, data: dict) -> None:
+    """One panel per λ: proven_safe green, undecided amber, proven_intersect red, legend
+    with the counts; axes in mm. Needs matplotlib (``pip install .[plots]``)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from matplotlib.colors import ListedColormap
+        from matplotlib.patches import Patch
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise RuntimeError("PNG maps need matplotlib: pip install -e '.[plots]'") from exc
+    xs, ys, lams, ver = data["x"] / MM, data["y"] / MM, data["lam"], data["verdict"]
+    n = len(lams)
+    cols = min(n, 4)
+    rows = int(math.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.9 * rows + 0.6), squeeze=False)
+    cmap = ListedColormap(["#d62728", "#ffbf00", "#2ca02c"])
+    dx = (xs[1] - xs[0]) if len(xs) > 1 else 1.0
+    dy = (ys[1] - ys[0]) if len(ys) > 1 else 1.0
+    ext = (xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2)
+    for a, ax in enumerate(axes.flat):
+        if a >= n:
+            ax.axis("off")
+            continue
+        ax.imshow(ver[a].T, origin="lower", extent=ext, cmap=cmap, vmin=0, vmax=2,
+                  interpolation="nearest")  # fmt: skip
+        ax.set_title(f"λ = {math.degrees(lams[a]):.0f}°", fontsize=9)
+        ax.set_xlabel("x_s [mm]", fontsize=8)
+        ax.set_ylabel("y_s [mm]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    cnt = {v: int((ver == c).sum()) for v, c in CODES.items()}
+    fig.legend(
+        handles=[Patch(color="#2ca02c", label=f"proven safe ({cnt[PROVEN_SAFE]})"),
+                 Patch(color="#ffbf00", label=f"undecided ({cnt[UNDECIDED]})"),
+                 Patch(color="#d62728", label=f"proven intersect ({cnt[PROVEN_INTERSECT]})")],
+        loc="lower center", ncol=3, fontsize=8, frameon=False,
+    )  # fmt: skip
+    meta = data["meta"]
+    fig.suptitle(f"Certified placements, scene {meta['scene']!r} (δ = {meta['delta'] / MM:g} mm)",
+                 fontsize=10)  # fmt: skip
+    fig.tight_layout(rect=(0, 0.06, 1, 0.96))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
