@@ -125,7 +125,9 @@ class ProofMap:
         # tripod link points in frame 1 (the tables are feasible configurations)
         q = prover._tripod_q(prover.tripod_q[:, :3])
         seg = link_segments(prover._model_t, q)[:, : N_LINKS - 3]  # (n, 10, 2, 3) frame 0
-        pts = seg[:, :, None, 0] + t[None, None, :, None] * (seg[:, :, None, 1] - seg[:, :, None, 0])
+        pts = seg[:, :, None, 0] + t[None, None, :, None] * (
+            seg[:, :, None, 1] - seg[:, :, None, 0]
+        )
         pts = (pts - prover.t_t) @ prover.rot_t  # frame 0 -> frame 1: rotᵀ (p - t)
         cfg = np.repeat(np.arange(len(q)), (N_LINKS - 3) * len(t))
         lnk = np.tile(np.repeat(np.arange(N_LINKS - 3), len(t)), len(q))
@@ -142,7 +144,9 @@ class ProofMap:
         qs[:, :4] = prover.tripod_q[0]
         qs[:, 4:7] = prover.serial_q
         segs = link_segments(prover._model_t, qs)[:, N_LINKS - 3 :]  # (n, 3, 2, 3) frame 0
-        sp = segs[:, :, None, 0] + t[None, None, :, None] * (segs[:, :, None, 1] - segs[:, :, None, 0])
+        sp = segs[:, :, None, 0] + t[None, None, :, None] * (
+            segs[:, :, None, 1] - segs[:, :, None, 0]
+        )
         rot0, t0 = serial_frame_pose(sc.serial, 0.0, 0.0, 0.0)
         sp = ((sp - t0) @ rot0).reshape(-1, 3)
         s_cfg = np.repeat(np.arange(len(qs)), 3 * len(t))

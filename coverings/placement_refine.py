@@ -206,8 +206,16 @@ class BoxRefiner:
         in_plane = _PlaneIndex(plane, delta)
         close_tree = cKDTree(close) if close is not None and len(close) else None
         if close is not None and not len(close):  # no voxel within reach: all settled
-            return Refinement(radii + SLACK, True, 0, 0, 0, time.perf_counter() - t0,
-                              "no voxel of the area within the radii sum", np.empty((0, 3)))
+            return Refinement(
+                radii + SLACK,
+                True,
+                0,
+                0,
+                0,
+                time.perf_counter() - t0,
+                "no voxel of the area within the radii sum",
+                np.empty((0, 3)),
+            )
         best = math.inf
         for p, q in self.base:  # base edges: exact segments
             best = min(best, _segment_to_squares(p, q, cs, tree, rot, delta, radii, sq_r))

@@ -219,8 +219,8 @@ def test_cli_reports_certified_verdicts_with_evidence(capsys):
     assert rc == 0 and one["placements"][0]["verdict"] == "proven_safe"
 
 
-def test_cli_certified_map_is_refused(capsys):
+def test_cli_certified_refuses_certain(capsys):
     from commands.cli import main
 
-    assert main(["placement", "--map", "--criterion", "certified", "--quiet"]) == 2
+    assert main(["placement", "--criterion", "certified", "--certain", "--quiet"]) == 2
     assert "--criterion paper" in capsys.readouterr().err
