@@ -5,12 +5,13 @@ command line's exit codes."""
 
 from __future__ import annotations
 
+import dataclasses
+import io
 import json
 import math
 
 import numpy as np
 import pytest
-from test_placement_proof import _axis_distances, _own_feasible_pairs
 
 from coverings.npz_file import CoveringFileError
 from coverings.placement_proof import (
@@ -29,6 +30,8 @@ from kinematics.interference import check_batch, link_segments
 from kinematics.model import CellModel
 from kinematics.params import DEG, MM
 from kinematics.tripod import frame1_transform
+from tests.test_placement_proof import _axis_distances, _own_feasible_pairs
+from tests.test_store import members, npy, rezip
 
 #: placements the voxel bound leaves undecided on the shipped layers (found by the map)
 UNDECIDED_BY_VOXELS = [(0.1, -0.45, 270 * DEG), (-0.9, 0.25, 45 * DEG), (-0.6, 0.15, 90 * DEG)]
@@ -97,7 +100,8 @@ def test_refined_verdicts_are_sound(scene, prover):
     seen = set()
     for pl in UNDECIDED_BY_VOXELS:
         assert prover.lower_bound(*pl)[0] <= prover.radii  # the voxel bound does not decide
-        proof = prover.prove(*pl, refine=True)
+        # the box budget decides, not the clock (the machine may be loaded)
+        proof = prover.prove(*pl, refine=True, budget={"max_seconds": 600.0})
         seen.add(proof.verdict)
         d = _axis_distances(scene, q7, pl)
         assert (d >= proof.lower_bound).all()
@@ -109,7 +113,7 @@ def test_refined_verdicts_are_sound(scene, prover):
         else:
             ev = proof.as_dict()
             assert ev["refinement"]["stopped"] and ev["gap_mm"] > 0
-    assert PROVEN_SAFE in seen  # refinement settles at least one of them
+    assert PROVEN_SAFE in seen, seen  # refinement settles at least one of them
 
 
 def test_undecided_says_the_gap_and_refine(prover):
@@ -163,13 +167,21 @@ def test_map_npz_round_trip_and_tamper_refused(scene, prover, small_map, tmp_pat
     save_proof_map(path, scene, small_map, prover.radii)
     back = load_proof_map(path, scene)
     assert np.array_equal(back["verdict"], small_map["verdict"])
-    raw = bytearray(path.read_bytes())
-    k = len(raw) // 2
-    raw[k] ^= 0xFF
+    mem = members(path.read_bytes())  # one verdict edited: the content hash refuses it
+    ver = np.load(io.BytesIO(mem["verdict.npy"]))
+    ver.flat[0] = CODES[PROVEN_SAFE] if ver.flat[0] != CODES[PROVEN_SAFE] else 0
+    mem["verdict.npy"] = npy(ver)
     bad = tmp_path / "bad.npz"
-    bad.write_bytes(bytes(raw))
-    with pytest.raises(CoveringFileError):
+    bad.write_bytes(rezip(mem))
+    with pytest.raises(CoveringFileError, match="edited or damaged"):
         load_proof_map(bad, scene)
+    with pytest.raises(CoveringFileError, match="stale"):  # other parameters
+        load_proof_map(
+            path,
+            dataclasses.replace(
+                scene, name="other", serial=dataclasses.replace(scene.serial, link_diameter=0.05)
+            ),
+        )
     # a consistent file whose safe cell has a bound at the radii is refused as damaged
     forged = dict(small_map)
     lb = small_map["lower_bound"].copy()
@@ -208,7 +220,7 @@ def test_cli_proven_map_exit_codes(capsys, tmp_path):
 
 
 def test_cli_refine_single_placement(capsys):
-    x, y, lam = UNDECIDED_BY_VOXELS[0]
+    x, y, lam = UNDECIDED_BY_VOXELS[0][0], UNDECIDED_BY_VOXELS[0][1], -90 * DEG  # = 270°
     args = ("--x-mm", f"{x / MM:g}", "--y-mm", f"{y / MM:g}", "--lambda-deg", f"{lam / DEG:g}")
     rc, res = _run(capsys, *args, "--refine")
     ev = res["placements"][0]["evidence"]
