@@ -122,6 +122,39 @@ def main() -> None:
             f"{statistics.median(times) * 1e3:.2f} ms (x{ratio:.1f} condition 56), "
             f"verdict with witness search {t_proof * 1e3:.0f} ms"
         )
+    # the proven map and single verdicts through its fast path (coverings.placement_proof_map)
+    import os
+
+    from coverings.placement_proof_map import ProofMap
+
+    t0 = time.perf_counter()
+    pm = ProofMap(prover)
+    t_tab = time.perf_counter() - t0
+    pm.fast(xs[:2], ys[:2], lams[:1])  # compile
+    print(f"proven map: witness tables {t_tab:.2f} s (once); load average {os.getloadavg()[0]:.2f}")
+    print(f"{'placement':<42} {'certified':>17} {'ms':>7} {'condition 56 ms':>16} {'ratio':>6}")
+    for p in cases:
+        c = p.config
+        pm.prove(c.x_s, c.y_s, c.lam)
+        times = []
+        for _ in range(args.repeat):
+            t = time.perf_counter()
+            v = pm.prove(c.x_s, c.y_s, c.lam).verdict
+            times.append(time.perf_counter() - t)
+        paper = statistics.median([pc.check(c.x_s, c.y_s, c.lam).seconds
+                                   for _ in range(args.repeat)])  # fmt: skip
+        ours = statistics.median(times)
+        print(f"{p.name:<42} {v:>17} {ours * 1e3:7.2f} {paper * 1e3:16.2f} {ours / paper:6.2f}")
+    t = time.perf_counter()
+    m = pm.map(xs, ys, lams)
+    dt_c = time.perf_counter() - t
+    und = m["counts"]["undecided"]
+    print(
+        f"placement map, same grid ({n} placements): condition 56 {n / dt:.0f} placements/s, "
+        f"certified {n / dt_c:.0f} placements/s (fast pass {n / m['fast_seconds']:.0f}/s, "
+        f"{m['exact_bounds']} exact bounds); undecided {und} ({100 * und / n:.2f} %, "
+        f"before --refine); load average {os.getloadavg()[0]:.2f}"
+    )
 
 
 if __name__ == "__main__":

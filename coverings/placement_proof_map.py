@@ -42,6 +42,7 @@ from .placement_proof import (
     PROVEN_INTERSECT,
     PROVEN_SAFE,
     UNDECIDED,
+    PlacementProof,
     PlacementProver,
 )
 
@@ -207,6 +208,60 @@ class ProofMap:
             if progress is not None:
                 progress((a + 1) / len(lams), f"λ = {math.degrees(lam):.0f}°")
         return code, lb, wit
+
+    def prove(self, x_s: float, y_s: float, lam: float, *, refine: bool = False,
+              budget: dict | None = None) -> PlacementProof:  # fmt: skip
+        """One certified verdict, fast path first: the map's bound (proven_safe), then the
+        witness grid (proven_intersect, re-checked exactly), else
+        :meth:`PlacementProver.prove` (exact bound, witness search, ``refine``)."""
+        from kinematics.model import LINK_NAMES
+
+        t0 = time.perf_counter()
+        pr = self.prover
+        d = pr.delta
+        rot, t = pr._relative(float(x_s), float(y_s), float(lam))
+        rots, trans = np.ascontiguousarray(rot[None]), np.ascontiguousarray(t[None])
+        e2 = np.empty(1)
+        _bound_kernel(pr.centres_s, rots, trans, pr.off_t, 1.0 / d, pr.index.edt,
+                      pr.index.origin, (pr.index.margin / d) ** 2, e2)  # fmt: skip
+        loss = math.sqrt(3.0) * d + math.sqrt(2.0) / 2 * d
+        bound = max(math.sqrt(e2[0]) * d - loss - PROOF_SLACK, 0.0)
+        if bound > pr.radii:
+            cs = pr.centres_s @ rot.T + t  # the pixel of the smallest distance, for the
+            ijk = np.floor((cs - pr.off_t) / d + 0.5).astype(np.int64) - pr.index.origin
+            inside = ((ijk >= 0) & (ijk < np.array(pr.index.edt.shape))).all(1)
+            e = np.full(len(cs), np.inf)  # evidence's closest pair (centres)
+            e[inside] = pr.index.edt[tuple(ijk[inside].T)]
+            k = int(np.argmin(e))
+            c = pr.centres_s[k] @ rot.T + t
+            v = pr.centres_t[pr.tree_t.query(c)[1]]
+            closest = np.array([pr.rot_t @ v + pr.t_t, pr.rot_t @ c + pr.t_t])
+            return PlacementProof(PROVEN_SAFE, bound, pr.radii, closest, None, math.inf,
+                                  time.perf_counter() - t0, {"fast_bound": True})  # fmt: skip
+        pairs = np.empty((1, 2), dtype=np.int64)
+        _witness_kernel(self.spts, rots, trans, self.grid, self.g_org, 1.0 / WITNESS_CELL,
+                        self.tpts, (pr.radii - PROOF_SLACK) ** 2, pairs)  # fmt: skip
+        if pairs[0, 0] >= 0:
+            qt = pr.tripod_q[self.t_cfg[pairs[0, 1]]][None]
+            qs = pr.serial_q[self.s_cfg[pairs[0, 0]]][None]
+            cl, link = pr._clearance(qt, qs, x_s, y_s, lam)
+            if cl[0] <= -PROOF_SLACK:
+                w = {
+                    "tripod": {"z_mm": float(qt[0, 0]) * 1e3,
+                               "psi_deg": math.degrees(qt[0, 1]),
+                               "theta_deg": math.degrees(qt[0, 2]),
+                               "phi_deg": math.degrees(qt[0, 3])},
+                    "serial": {f"theta{i + 1}_deg": math.degrees(qs[0, i]) for i in range(3)},
+                    "links": [LINK_NAMES[int(link[0, 0])], LINK_NAMES[int(link[0, 1])]],
+                    "axis_distance_mm": (float(cl[0]) + pr.radii) * 1e3,
+                }  # fmt: skip
+                c = self.spts[pairs[0, 0]] @ rot.T + t
+                closest = np.array([pr.rot_t @ self.tpts[pairs[0, 1]] + pr.t_t,
+                                    pr.rot_t @ c + pr.t_t])  # fmt: skip
+                return PlacementProof(PROVEN_INTERSECT, bound, pr.radii, closest, w,
+                                      float(cl[0]), time.perf_counter() - t0,
+                                      {"fast_witness": True})  # fmt: skip
+        return pr.prove(x_s, y_s, lam, refine=refine, budget=budget)
 
     def map(self, xs, ys, lams, *, refine: bool = False,
             progress: Callable[[float, str], None] | None = None) -> dict:  # fmt: skip

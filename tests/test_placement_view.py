@@ -167,3 +167,26 @@ def test_map_marks_the_current_placement_and_has_a_legend(view, tmp_path):
     assert np.allclose(pm.marker.position[:2], (0.3, -0.2))
     pm.toggle.value = False
     assert not pm.marker.visible and not pm.legend.visible
+
+
+def test_proven_map_layer_has_its_legend(view, tmp_path):
+    """A map of `placement --map --criterion certified` loads as the layer: colours by code
+    (proven_intersect red, undecided amber, proven_safe green) and a legend with counts."""
+    from coverings.placement_proof_map import save_proof_map
+
+    sc = view.scene
+    xs, ys = np.linspace(-0.5, 0.5, 5), np.linspace(-0.4, 0.4, 3)
+    lams = np.array([0.0, 90 * DEG])
+    ver = np.full((2, 5, 3), 2, dtype=np.int8)
+    ver[:, 2, 1], ver[:, 1, 1] = 0, 1
+    lb = np.where(ver == 2, 0.05, 0.0)
+    m = {"x": xs, "y": ys, "lam": lams, "verdict": ver, "lower_bound": lb,
+         "counts": {"proven_safe": 26, "proven_intersect": 2, "undecided": 2}}  # fmt: skip
+    path = tmp_path / f"placement_proof_map_{sc.name}.npz"
+    save_proof_map(path, sc, m, 0.03)
+    pm = view.placement_map
+    pm.load(path)
+    assert len(pm.clouds) == 2
+    assert (np.asarray(pm.clouds[0].colors) == COLORS[ver[0].ravel()]).all()
+    text = pm.status.content
+    assert "proven safe 26" in text and "undecided 2" in text and "proven intersect 2" in text

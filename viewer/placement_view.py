@@ -103,6 +103,11 @@ class PlacementMapView:
         edited or stale file raises :class:`coverings.npz_file.CoveringFileError`."""
         from coverings.placement import load_map
 
+        if Path(path).name.startswith("placement_proof_map"):  # the certified map
+            from coverings.placement_proof_map import load_proof_map
+
+            self.attach(load_proof_map(path, self.view.scene))
+            return
         self.attach(load_map(path, self.view.scene))
 
     def attach(self, data: dict) -> None:
@@ -131,6 +136,17 @@ class PlacementMapView:
         self.data = data
         self.shown = -1
         counts = [int((ver == k).sum()) for k in range(3)]
+        if "lower_bound" in data:  # the proven map (codes: intersect 0, undecided 1, safe 2)
+            self.status.content = (
+                f"Proven map, {ver.size} placements at λ = "
+                + ", ".join(f"{math.degrees(v):.0f}°" for v in lams)
+                + f": green **proven safe {counts[2]}**, amber undecided {counts[1]}, red "
+                f"proven intersect {counts[0]} (radii sum "
+                f"{data['meta']['radii_sum'] / MM:.1f} mm). Colour shown for the λ nearest "
+                "the λ slider."
+            )
+            self._select()
+            return
         self.status.content = (
             f"{ver.size} placements at λ = "
             + ", ".join(f"{math.degrees(v):.0f}°" for v in lams)
