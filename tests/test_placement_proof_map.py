@@ -227,3 +227,25 @@ def test_cli_refine_single_placement(capsys):
     assert "refinement" in ev or ev["verdict"] == PROVEN_INTERSECT
     assert rc == (0 if ev["verdict"] == PROVEN_SAFE else 1)
     assert math.isfinite(ev["lower_bound_mm"])
+
+
+def test_fast_single_verdicts_equal_the_prover(scene, prover):
+    """ProofMap.prove (the map's bound and witness grid first) against PlacementProver.prove
+    on the Fig. 13 placements and random ones: never contradictory, witnesses re-checked."""
+    from tests.test_placement_proof import FIG13
+
+    pm = ProofMap(prover)
+    rng = np.random.default_rng(8)
+    placements = list(FIG13.values()) + [
+        (rng.uniform(-0.8, 0.4), rng.uniform(-0.8, 0.4), rng.uniform(0, 2 * math.pi))
+        for _ in range(20)
+    ]
+    for pl in placements:
+        fast, slow = pm.prove(*pl), prover.prove(*pl)
+        assert {fast.verdict, slow.verdict} != {PROVEN_SAFE, PROVEN_INTERSECT}, pl
+        if fast.verdict == PROVEN_SAFE:
+            assert fast.lower_bound > fast.radii
+        if fast.verdict == PROVEN_INTERSECT:
+            _check_witness(scene, fast, pl)
+    assert [pm.prove(*FIG13[k]).verdict for k in "abc"] == [
+        PROVEN_SAFE, PROVEN_INTERSECT, PROVEN_INTERSECT]  # fmt: skip
