@@ -80,10 +80,11 @@ def _bound_kernel(pts, rots, trans, off, inv_d, edt, origin, margin, out):
 
 
 @njit(cache=True, parallel=True)
-def _witness_kernel(spts, rots, trans, grid, g_org, inv_c, tpts, lim2, out):
+def _witness_kernel(spts, rots, trans, grid, g_org, inv_c, tpts, lim2, reach, out):
     """out[p] = (serial point, tripod point) indices of a pair within √lim2 [m] for
     placement p, or (-1, -1): serial points spts (n, 3) in the arm's plane frame are moved
-    into frame 1 and looked up in the tripod points' cell grid."""
+    into frame 1 and looked up in the tripod points' cell grid (the cell and the cells up
+    to ``reach`` away on each axis)."""
     gx, gy, gz = grid.shape
     for p in prange(rots.shape[0]):
         out[p, 0] = -1
@@ -94,17 +95,26 @@ def _witness_kernel(spts, rots, trans, grid, g_org, inv_c, tpts, lim2, out):
             x = r[0, 0] * spts[k, 0] + r[0, 1] * spts[k, 1] + r[0, 2] * spts[k, 2] + t[0]
             y = r[1, 0] * spts[k, 0] + r[1, 1] * spts[k, 1] + r[1, 2] * spts[k, 2] + t[1]
             z = r[2, 0] * spts[k, 0] + r[2, 1] * spts[k, 1] + r[2, 2] * spts[k, 2] + t[2]
-            i = np.int64(math.floor(x * inv_c)) - g_org[0]
-            j = np.int64(math.floor(y * inv_c)) - g_org[1]
-            m = np.int64(math.floor(z * inv_c)) - g_org[2]
-            if 0 <= i < gx and 0 <= j < gy and 0 <= m < gz:
-                q = grid[i, j, m]
-                if q >= 0:
-                    d2 = (x - tpts[q, 0]) ** 2 + (y - tpts[q, 1]) ** 2 + (z - tpts[q, 2]) ** 2
-                    if d2 <= lim2:
-                        out[p, 0] = k
-                        out[p, 1] = q
-                        break
+            i0 = np.int64(math.floor(x * inv_c)) - g_org[0]
+            j0 = np.int64(math.floor(y * inv_c)) - g_org[1]
+            m0 = np.int64(math.floor(z * inv_c)) - g_org[2]
+            for i in range(max(i0 - reach, 0), min(i0 + reach + 1, gx)):
+                for j in range(max(j0 - reach, 0), min(j0 + reach + 1, gy)):
+                    for m in range(max(m0 - reach, 0), min(m0 + reach + 1, gz)):
+                        q = grid[i, j, m]
+                        if q >= 0 and out[p, 0] < 0:
+                            d2 = ((x - tpts[q, 0]) ** 2 + (y - tpts[q, 1]) ** 2
+                                  + (z - tpts[q, 2]) ** 2)  # fmt: skip
+                            if d2 <= lim2:
+                                out[p, 0] = k
+                                out[p, 1] = q
+            if out[p, 0] >= 0:
+                break
+
+
+# one placement: the same kernels without threads (no thread-pool latency on a busy host)
+_bound_one = njit(cache=True)(_bound_kernel.py_func)
+_witness_one = njit(cache=True)(_witness_kernel.py_func)
 
 
 def _first_per_cell(pts: np.ndarray, cell: float) -> np.ndarray:
@@ -187,7 +197,7 @@ class ProofMap:
             bound = np.maximum(np.sqrt(e2) * d - loss - PROOF_SLACK, 0.0)
             pairs = np.empty((len(rots), 2), dtype=np.int64)
             _witness_kernel(self.spts, rots, trans, self.grid, self.g_org,
-                            1.0 / WITNESS_CELL, self.tpts, lim2, pairs)  # fmt: skip
+                            1.0 / WITNESS_CELL, self.tpts, lim2, 0, pairs)  # fmt: skip
             c = np.full(len(rots), CODES[UNDECIDED], dtype=np.int8)
             c[bound > pr.radii] = CODES[PROVEN_SAFE]
             hit = np.flatnonzero(pairs[:, 0] >= 0)
@@ -214,7 +224,6 @@ class ProofMap:
         """One certified verdict, fast path first: the map's bound (proven_safe), then the
         witness grid (proven_intersect, re-checked exactly), else
         :meth:`PlacementProver.prove` (exact bound, witness search, ``refine``)."""
-        from kinematics.model import LINK_NAMES
 
         t0 = time.perf_counter()
         pr = self.prover
@@ -222,8 +231,8 @@ class ProofMap:
         rot, t = pr._relative(float(x_s), float(y_s), float(lam))
         rots, trans = np.ascontiguousarray(rot[None]), np.ascontiguousarray(t[None])
         e2 = np.empty(1)
-        _bound_kernel(pr.centres_s, rots, trans, pr.off_t, 1.0 / d, pr.index.edt,
-                      pr.index.origin, (pr.index.margin / d) ** 2, e2)  # fmt: skip
+        _bound_one(pr.centres_s, rots, trans, pr.off_t, 1.0 / d, pr.index.edt,
+                   pr.index.origin, (pr.index.margin / d) ** 2, e2)  # fmt: skip
         loss = math.sqrt(3.0) * d + math.sqrt(2.0) / 2 * d
         bound = max(math.sqrt(e2[0]) * d - loss - PROOF_SLACK, 0.0)
         if bound > pr.radii:
@@ -238,9 +247,24 @@ class ProofMap:
             closest = np.array([pr.rot_t @ v + pr.t_t, pr.rot_t @ c + pr.t_t])
             return PlacementProof(PROVEN_SAFE, bound, pr.radii, closest, None, math.inf,
                                   time.perf_counter() - t0, {"fast_bound": True})  # fmt: skip
+        found = self.grid_witness(x_s, y_s, lam)
+        if found is not None:
+            w, cl, closest = found
+            return PlacementProof(PROVEN_INTERSECT, bound, pr.radii, closest, w, cl,
+                                  time.perf_counter() - t0, {"fast_witness": True})  # fmt: skip
+        return pr.prove(x_s, y_s, lam, refine=refine, budget=budget)
+
+    def grid_witness(self, x_s: float, y_s: float, lam: float, reach: int = 2):
+        """(witness dict, clearance [m], closest (2, 3) frame 0) from the witness grids
+        (cells up to ``reach`` away), re-checked by the exact capsule distance; or None."""
+        from kinematics.model import LINK_NAMES
+
+        pr = self.prover
+        rot, t = pr._relative(float(x_s), float(y_s), float(lam))
+        rots, trans = np.ascontiguousarray(rot[None]), np.ascontiguousarray(t[None])
         pairs = np.empty((1, 2), dtype=np.int64)
-        _witness_kernel(self.spts, rots, trans, self.grid, self.g_org, 1.0 / WITNESS_CELL,
-                        self.tpts, (pr.radii - PROOF_SLACK) ** 2, pairs)  # fmt: skip
+        _witness_one(self.spts, rots, trans, self.grid, self.g_org, 1.0 / WITNESS_CELL,
+                     self.tpts, (pr.radii - PROOF_SLACK) ** 2, reach, pairs)  # fmt: skip
         if pairs[0, 0] >= 0:
             qt = pr.tripod_q[self.t_cfg[pairs[0, 1]]][None]
             qs = pr.serial_q[self.s_cfg[pairs[0, 0]]][None]
@@ -258,10 +282,8 @@ class ProofMap:
                 c = self.spts[pairs[0, 0]] @ rot.T + t
                 closest = np.array([pr.rot_t @ self.tpts[pairs[0, 1]] + pr.t_t,
                                     pr.rot_t @ c + pr.t_t])  # fmt: skip
-                return PlacementProof(PROVEN_INTERSECT, bound, pr.radii, closest, w,
-                                      float(cl[0]), time.perf_counter() - t0,
-                                      {"fast_witness": True})  # fmt: skip
-        return pr.prove(x_s, y_s, lam, refine=refine, budget=budget)
+                return w, float(cl[0]), closest
+        return None
 
     def map(self, xs, ys, lams, *, refine: bool = False,
             progress: Callable[[float, str], None] | None = None) -> dict:  # fmt: skip
@@ -281,6 +303,8 @@ class ProofMap:
             lb[a, i, j] = max(lb[a, i, j], b)
             if b > pr.radii:
                 code[a, i, j] = CODES[PROVEN_SAFE]
+            elif self.grid_witness(float(xs[i]), float(ys[j]), float(lams[a])) is not None:
+                code[a, i, j] = CODES[PROVEN_INTERSECT]  # the neighbouring cells' points
         if refine:
             und = np.argwhere(code == CODES[UNDECIDED])
             for n, (a, i, j) in enumerate(und):
