@@ -213,6 +213,8 @@ def test_cli_proven_map_exit_codes(capsys, tmp_path):
     assert rc == 1 and m["proven_intersect"] > 0
     assert m["proven_safe"] + m["proven_intersect"] + m["undecided"] == m["placements"]
     assert load_proof_map(m["file"])["verdict"].size == m["placements"]
+    rc, res = _run(capsys, "--map", "--out", out, *near)  # the paper criterion's map
+    assert rc == 0 and sum(res["map"][k] for k in ("safe", "possible", "intersect")) == 6
     assert _run(capsys, "--refine", "--criterion", "paper")[0] == 2
     assert _run(capsys, "--map", "--criterion", "certified", "--swept", "--out", out)[0] == 2
     assert _run(capsys, "--map", "--criterion", "certified", "--out", out,
