@@ -430,10 +430,12 @@ def _placement(sub: argparse._SubParsersAction) -> None:
                                  f"[{c['ms']:.1f} ms]")  # fmt: skip
             if "map" in out and out.get("criterion") == "certified":
                 m = out["map"]
-                lines.append(f"  proven map: {m['placements']} placements — proven_safe "
-                             f"{m['proven_safe']}, proven_intersect {m['proven_intersect']}, "
-                             f"undecided {m['undecided']} ({m['undecided_percent']:.2f} %) in "
-                             f"{m['seconds']:.1f} s ({m['placements_per_s']:.0f} placements/s)")
+                lines.append(
+                    f"  proven map: {m['placements']} placements — proven_safe "
+                    f"{m['proven_safe']}, proven_intersect {m['proven_intersect']}, "
+                    f"undecided {m['undecided']} ({m['undecided_percent']:.2f} %) in "
+                    f"{m['seconds']:.1f} s ({m['placements_per_s']:.0f} placements/s)"
+                )
                 lines.append(f"  wrote {m['file']} and {m['png']}")
             elif "map" in out:
                 m = out["map"]

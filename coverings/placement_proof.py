@@ -380,7 +380,6 @@ class PlacementProver:
         return PlacementProof(verdict, lb, self.radii, closest, w, best,
                               time.perf_counter() - t0, stats)  # fmt: skip
 
-
     def refine(self, x_s: float, y_s: float, lam: float, **budget):
         """Bisection of the covering's boxes near the serial area for a placement
         (:meth:`coverings.placement_refine.BoxRefiner.refine_bound`; the covering is computed

@@ -297,14 +297,16 @@ class ProofMap:
         und = np.argwhere(code == CODES[UNDECIDED])
         exact = 0
         refined = 0
-        for a, i, j in und:  # the exact cube-square bound (still fast)
-            b = pr.lower_bound(float(xs[i]), float(ys[j]), float(lams[a]))[0]
+        for a, i, j in und:
+            pl = (float(xs[i]), float(ys[j]), float(lams[a]))
+            if self.grid_witness(*pl) is not None:  # the neighbouring cells' points (cheap)
+                code[a, i, j] = CODES[PROVEN_INTERSECT]
+                continue
+            b = pr.lower_bound(*pl)[0]  # the exact cube-square bound
             exact += 1
             lb[a, i, j] = max(lb[a, i, j], b)
             if b > pr.radii:
                 code[a, i, j] = CODES[PROVEN_SAFE]
-            elif self.grid_witness(float(xs[i]), float(ys[j]), float(lams[a])) is not None:
-                code[a, i, j] = CODES[PROVEN_INTERSECT]  # the neighbouring cells' points
         if refine:
             und = np.argwhere(code == CODES[UNDECIDED])
             for n, (a, i, j) in enumerate(und):
