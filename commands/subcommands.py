@@ -261,10 +261,22 @@ def _placement(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")  # fmt: skip
     add_range_check_argument(p)
+    from .cell_placement import add_arguments
+
+    add_arguments(p)  # any cell: --robots A,B (commands/cell_placement.py)
 
     def run(args):
         import json
         from pathlib import Path
+
+        if args.scene is not None:  # a cell other than the paper's: its robots' mounts
+            from kinematics.scene_file import load_cell
+
+            from .cell_placement import run_cell
+
+            cf = load_cell(args.scene, range_check=args.range_check)
+            if cf.scene is None:
+                return run_cell(args, cf)
 
         import numpy as np
 

@@ -369,3 +369,37 @@ def prover_for(scene: Scene, layers: dict, *, swept: bool = False, phi: float | 
                                **kw)  # fmt: skip
     ang = scene.pose.phi if phi is None else phi
     return PlacementProver(scene, layers["tripod_area"].possible, serial, phi=ang, **kw)
+
+
+# ---------------------------------------------------------------------------------------
+# The general form (any two areas in any two frames; used by :mod:`coverings.cell_placement`)
+
+
+def box_box_distances(c_a, half_a, c_b, half_b, rot) -> np.ndarray:
+    """(N,) exact distances [m] between axis-aligned boxes centred at c_a (N, 3) with half
+    extents half_a (3,) and boxes centred at c_b (N, 3) with half extents half_b (3,) (a zero
+    half extent makes a flat box), both centres in A's frame, B's axes the columns of rot
+    (3, 3). As :func:`cube_square_distances`: the minimum of B's 12 edges against box A (in
+    A's frame) and A's 12 edges against box B (in B's frame) — two disjoint convex polytopes
+    have a nearest pair with a point on an edge of either; an edge inside the other gives 0."""
+    c_a = np.asarray(c_a, dtype=np.float64).reshape(-1, 3)
+    c_b = np.asarray(c_b, dtype=np.float64).reshape(-1, 3)
+    ha = np.asarray(half_a, dtype=np.float64).reshape(3)
+    hb = np.asarray(half_b, dtype=np.float64).reshape(3)
+    rot = np.asarray(rot, dtype=np.float64)
+    n = len(c_a)
+    corners = 2.0 * _C  # (8, 3) in {-1, 1}³
+    # B's edges in A's frame against box A
+    vb = c_b[:, None, :] + (corners * hb) @ rot.T  # (N, 8, 3)
+    p0 = vb[:, _CUBE_EDGES[:, 0]].reshape(-1, 3)
+    p1 = vb[:, _CUBE_EDGES[:, 1]].reshape(-1, 3)
+    lo = np.repeat(c_a - ha, 12, axis=0)
+    d1 = segment_box_distances(p0, p1, lo, lo + 2.0 * ha)[0].reshape(n, 12).min(1)
+    # A's edges in B's frame against box B (centred at the origin)
+    va = ((c_a - c_b)[:, None, :] + corners * ha) @ rot  # (N, 8, 3): rotᵀ (x - c_b)
+    q0 = va[:, _CUBE_EDGES[:, 0]].reshape(-1, 3)
+    q1 = va[:, _CUBE_EDGES[:, 1]].reshape(-1, 3)
+    blo = np.broadcast_to(-hb, q0.shape)
+    bhi = np.broadcast_to(hb, q0.shape)
+    d2 = segment_box_distances(q0, q1, blo, bhi)[0].reshape(n, 12).min(1)
+    return np.minimum(d1, d2)

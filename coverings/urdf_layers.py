@@ -503,19 +503,33 @@ ALGORITHM = "urdf-layers-v1"  # bump when the construction changes (part of the 
 KINDS = ("workspace_possible", "workspace_certain", "area_possible", "area_certain")
 
 
-def layers_hash(chain: UrdfChain, lay: UrdfLayers) -> str:
-    """SHA-256 of everything the layers depend on: the chain (tree, origins, axes, joint
-    ranges, capsule axes), δ, the target width, the tool, the budget, the revolution
-    shortcut, the certain sets' sample counts and seed, and the algorithm."""
+def options_hash(chain: UrdfChain, delta: float, *, target: float | None = None,
+                 tool: str | None = None, budget: int = DEFAULT_BUDGET, revolve: bool = True,
+                 n_random: int = 100_000, n_area_configs: int = 50_000, seed: int = 0) -> str:  # fmt: skip
+    """SHA-256 of everything the layers of ``urdf_layers(chain, delta, ...)`` depend on: the
+    chain (tree, origins, axes, joint ranges, capsule axes), δ, the target width, the tool, the
+    budget, the revolution shortcut, the certain sets' sample counts and seed, and the
+    algorithm (the defaults of :func:`urdf_layers`)."""
     h = hashlib.sha256(ALGORITHM.encode())
     lo, hi = chain.limits()
     for a in (chain.parent, chain.origin, chain.jtype, chain.axis, chain.qidx, chain.mult,
               chain.offset, chain.cap_body, chain.cap_ends, lo, hi):  # fmt: skip
         arr = np.ascontiguousarray(a)
         h.update(str(arr.dtype).encode() + str(arr.shape).encode() + arr.tobytes())
-    opts = [lay.stats.get(k) for k in ("budget", "revolve", "n_random", "n_area_configs", "seed")]
-    h.update(json.dumps([lay.delta, lay.target, lay.tool, *opts]).encode())
+    target = 2.0 * float(delta) if target is None else float(target)
+    tool_name = chain.body_names[_tool_index(chain, tool)]
+    opts = [budget, revolve, n_random, n_area_configs, seed]
+    h.update(json.dumps([float(delta), target, tool_name, *opts]).encode())
     return h.hexdigest()
+
+
+def layers_hash(chain: UrdfChain, lay: UrdfLayers) -> str:
+    """:func:`options_hash` of the options ``lay`` was built with."""
+    st = lay.stats
+    return options_hash(chain, lay.delta, target=lay.target, tool=lay.tool,
+                        budget=st.get("budget"), revolve=st.get("revolve"),
+                        n_random=st.get("n_random"), n_area_configs=st.get("n_area_configs"),
+                        seed=st.get("seed"))  # fmt: skip
 
 
 def save_urdf_layers(chain: UrdfChain, lay: UrdfLayers, directory: str | Path) -> list[Path]:

@@ -1,0 +1,413 @@
+"""Placement (problem 2) between any two robots of any cell, at their scene mounts.
+
+Each robot brings its *possible* technological area — a guaranteed outer set of every point of
+every link capsule axis over its feasible configurations, voxels in its base frame (URDF arms:
+:mod:`coverings.urdf_layers`; the paper's tripod: its φ-swept certified area in frame 0) — and
+a sampler of feasible configurations. For robots A and B at mounts (R_A, t_A), (R_B, t_B):
+
+* **proven_safe**: a certified lower bound L of the distance between the two areas moved into
+  the cell frame exceeds the largest radii sum r_a + r_b of a checked pair between them. L is
+  the minimum over pairs (voxel of A, voxel of B) of the exact distance between two cubes of
+  sides δ_A, δ_B (:func:`coverings.placement_proof.box_box_distances`) less
+  :data:`~coverings.placement_proof.PROOF_SLACK`, over surface voxels only (the nearest points
+  of two disjoint voxel unions lie on faces of surface voxels) after the containment tests (a
+  surface voxel centre of one set inside a voxel of the other: L = 0); only pairs whose centres
+  are within (nearest centre distance + both half diagonals) are evaluated, every other pair
+  being farther than the nearest centre pair.
+* **proven_intersect**: a witness — one feasible configuration of each robot (the feasible set
+  the areas were built for) whose capsules of a checked pair intersect: exact segment distance
+  of the two axes ≤ r_a + r_b − PROOF_SLACK, re-checked from scratch.
+* **undecided**: neither; the gap (radii − L) and the smallest clearance the search found.
+
+Beside it, the paper-style voxel criterion (condition 56): B's area re-voxelised on A's
+lattice (:meth:`coverings.voxels.VoxelSet.transformed`), Δ = least voxel-centre distance,
+``intersect`` (a shared voxel) / ``possible`` (Δ ≤ radii + √2·δ) / ``safe``.
+
+Assumptions: links are capsules; URDF arms' feasible set is their joint box (self-collision
+not excluded, so the areas stay outer); the tripod's is the covering's (constraints with
+margins, no internal link intersection, φ anywhere in its range). Obstacles and the tripod's
+turntable are not part of the areas.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from kinematics.cell import Cell
+from kinematics.params import ConfigError
+from kinematics.segments import segment_distances
+
+from .placement_proof import (
+    PROOF_SLACK,
+    PROVEN_INTERSECT,
+    PROVEN_SAFE,
+    UNDECIDED,
+    PlacementProof,
+    box_box_distances,
+)
+from .placement import surface_indices
+from .voxels import VoxelSet
+
+log = logging.getLogger(__name__)
+
+PAPER_SQRT2 = math.sqrt(2.0)  # k of condition (56) as printed
+
+
+@dataclass(frozen=True, eq=False)
+class RobotArea:
+    """One robot's possible area (voxels in its base frame) and its feasible set.
+
+    ``sample(rng, n)`` -> (n, dof) feasible joint vectors; ``feasible(q)`` -> (N,) bool;
+    ``lo``, ``hi`` (dof,) the joint box the local witness search clips to [SI].
+    """
+
+    name: str
+    index: int  # position of the robot in the cell
+    area: VoxelSet
+    sample: Callable[[np.random.Generator, int], np.ndarray]
+    feasible: Callable[[np.ndarray], np.ndarray]
+    lo: np.ndarray
+    hi: np.ndarray
+    source: str  # where the area came from (file, or "computed in N s")
+
+
+def _surface_centres(vox: VoxelSet) -> np.ndarray:
+    return surface_indices(vox).astype(np.float64) * vox.delta
+
+
+def _in_set(vox: VoxelSet, pts: np.ndarray) -> np.ndarray:
+    """(N,) bool: the point lies in a voxel of ``vox`` (index floor(x/δ + 0.5))."""
+    ijk = np.floor(pts / vox.delta + 0.5).astype(np.int64)
+    return vox.contains_indices(ijk)
+
+
+def area_lower_bound(a: VoxelSet, mount_a, b: VoxelSet, mount_b) -> tuple[float, np.ndarray, int]:
+    """(L [m], closest (2, 3) cell frame, pairs evaluated): certified lower bound of the
+    distance between voxel set ``a`` at ``mount_a`` (3, 4) and ``b`` at ``mount_b``."""
+    ma, mb = np.asarray(mount_a, float), np.asarray(mount_b, float)
+    ra, ta, rb, tb = ma[:, :3], ma[:, 3], mb[:, :3], mb[:, 3]
+    sa, sb = _surface_centres(a), _surface_centres(b)
+    # B's surface centres in A's frame, A's in B's frame: containment (distance 0)
+    rel = ra.T @ rb  # B's axes in A's frame
+    b_in_a = sb @ rel.T + ra.T @ (tb - ta)
+    a_in_b = sa @ rel + rb.T @ (ta - tb)
+    for pts, vox, own, other in ((b_in_a, a, sb, "b"), (a_in_b, b, sa, "a")):
+        hit = np.flatnonzero(_in_set(vox, pts))
+        if len(hit):
+            k = hit[0]
+            if other == "b":
+                pb = rb @ own[k] + tb
+                return 0.0, np.array([pb, pb]), 0
+            pa = ra @ own[k] + ta
+            return 0.0, np.array([pa, pa]), 0
+    tree = cKDTree(sa)
+    dnn, _ = tree.query(b_in_a, k=1)
+    upper = float(dnn.min())  # ≥ the least exact distance (cube distance ≤ centre distance)
+    rho = math.sqrt(3.0) / 2 * (a.delta + b.delta) * (1 + 1e-9) + 1e-12
+    near = np.flatnonzero(dnn <= upper + rho)
+    lists = tree.query_ball_point(b_in_a[near], upper + rho)
+    bi = np.repeat(near, [len(v) for v in lists])
+    ai = np.concatenate([np.asarray(v, dtype=np.int64) for v in lists])
+    d = box_box_distances(sa[ai], np.full(3, a.delta / 2), b_in_a[bi], np.full(3, b.delta / 2),
+                          rel)  # fmt: skip
+    k = int(np.argmin(d))
+    closest = np.array([ra @ sa[ai[k]] + ta, rb @ sb[bi[k]] + tb])
+    return max(0.0, float(d[k]) - PROOF_SLACK), closest, len(d)
+
+
+def paper_criterion(a: VoxelSet, mount_a, b: VoxelSet, mount_b, radii: float) -> dict:
+    """Condition (56) on the voxel sets, in A's frame on the coarser of the two lattices
+    (δ = max(δ_A, δ_B)): both re-voxelised from sub-cell points (spacing ≤ δ/2, as
+    :meth:`coverings.voxels.VoxelSet.transformed`), Δ = least voxel-centre distance."""
+    from .placement import subcell_points
+
+    ma, mb = np.asarray(mount_a, float), np.asarray(mount_b, float)
+    rel = ma[:, :3].T @ mb[:, :3]
+    off = ma[:, :3].T @ (mb[:, 3] - ma[:, 3])
+    delta = max(a.delta, b.delta)
+
+    def sub(v: VoxelSet) -> int:
+        return max(2, math.ceil(2 * v.delta / delta))
+
+    aa = a if a.delta == delta else VoxelSet.from_points(subcell_points(a, sub(a)), delta)
+    bb = VoxelSet.from_points(subcell_points(b, sub(b)) @ rel.T + off, delta)
+    aa = VoxelSet.from_indices(aa.to_indices(), delta)  # one frame label for the set ops
+    thr = radii + PAPER_SQRT2 * delta
+    if not aa.intersection(bb).is_empty:
+        dist = 0.0
+    else:
+        dist = float(cKDTree(_surface_centres(aa)).query(_surface_centres(bb), k=1)[0].min())
+    verdict = "intersect" if dist == 0.0 else ("possible" if dist <= thr else "safe")
+    return {"verdict": verdict, "distance_mm": dist * 1e3, "threshold_mm": thr * 1e3,
+            "delta_mm": delta * 1e3}  # fmt: skip
+
+
+@dataclass
+class CellPlacement:
+    """Certified verdicts between two robots A, B of ``cell`` (their areas :class:`RobotArea`)."""
+
+    cell: Cell
+    a: RobotArea
+    b: RobotArea
+    seed: int = 0
+    n_table: int = 20_000
+    pairs: np.ndarray = field(init=False)  # (P, 2) link indices within A, within B
+    pair_radii: np.ndarray = field(init=False)  # (P,) r_a + r_b [m]
+
+    def __post_init__(self) -> None:
+        if self.a.area.is_empty or self.b.area.is_empty:
+            raise ConfigError(f"robots {self.a.name}, {self.b.name}: a technological area is "
+                              "empty (no feasible configuration): nothing to prove")  # fmt: skip
+        robots = self.cell.robots
+        offs = np.cumsum([0] + [len(r.link_names) for r in robots])
+        ia, ib = self.a.index, self.b.index
+        rows = []
+        for p in self.cell.pairs.checked:
+            if p.kind != "capsule-capsule":
+                continue
+            for x, y in ((p.a, p.b), (p.b, p.a)):
+                if offs[ia] <= x < offs[ia + 1] and offs[ib] <= y < offs[ib + 1]:
+                    rows.append((x - offs[ia], y - offs[ib]))
+        self.pairs = np.array(rows, dtype=np.int64).reshape(-1, 2)
+        ra, rb = np.asarray(robots[ia].radii, float), np.asarray(robots[ib].radii, float)
+        self.pair_radii = ra[self.pairs[:, 0]] + rb[self.pairs[:, 1]]
+        self._rng = np.random.default_rng(self.seed)
+        self.table_a = self.a.sample(self._rng, self.n_table)
+        self.table_b = self.b.sample(self._rng, self.n_table)
+
+    @property
+    def radii(self) -> float:
+        """[m] the largest radii sum of a checked pair between A and B (0 if none)."""
+        return float(self.pair_radii.max()) if len(self.pair_radii) else 0.0
+
+    def _segments(self, area: RobotArea, q: np.ndarray) -> np.ndarray:
+        r, m = self.cell.robots[area.index], self.cell.mounts[area.index]
+        return r.link_segments(q) @ m[:, :3].T + m[:, 3]
+
+    def clearance(self, qa: np.ndarray, qb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) least clearance [m] over the checked pairs between A and B, and (N,) the pair."""
+        sa, sb = self._segments(self.a, qa), self._segments(self.b, qb)
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        n, p = len(qa), len(self.pairs)
+        d = segment_distances(sa[:, i, 0].reshape(-1, 3), sa[:, i, 1].reshape(-1, 3),
+                              sb[:, j, 0].reshape(-1, 3), sb[:, j, 1].reshape(-1, 3))[0]  # fmt: skip
+        d = d.reshape(n, p) - self.pair_radii
+        k = d.argmin(1)
+        return d[np.arange(n), k], k
+
+    def witness(self, *, pairs: int = 4000, rounds: int = 40) -> tuple[dict | None, float]:
+        """(witness or None, least clearance found [m]): random pairs of the tables, then a
+        local search from the best ones accepting only feasible configurations."""
+        if not len(self.pairs) or not len(self.table_a) or not len(self.table_b):
+            return None, math.inf
+        rng = self._rng
+        qa = self.table_a[rng.integers(0, len(self.table_a), pairs)]
+        qb = self.table_b[rng.integers(0, len(self.table_b), pairs)]
+        d, _ = self.clearance(qa, qb)
+        keep = np.argsort(d)[:32]
+        qa, qb, d = qa[keep].copy(), qb[keep].copy(), d[keep]
+        wa, wb = self.a.hi - self.a.lo, self.b.hi - self.b.lo
+        sa, sb = np.full(len(qa), 0.05), np.full(len(qb), 0.05)
+        m = 16
+        for _ in range(rounds):
+            if (d <= -PROOF_SLACK).any():
+                break
+            ta = np.clip(np.repeat(qa, m, 0) + rng.normal(size=(len(qa) * m, qa.shape[1]))
+                         * np.repeat(sa, m)[:, None] * wa, self.a.lo, self.a.hi)  # fmt: skip
+            tb = np.clip(np.repeat(qb, m, 0) + rng.normal(size=(len(qb) * m, qb.shape[1]))
+                         * np.repeat(sb, m)[:, None] * wb, self.b.lo, self.b.hi)  # fmt: skip
+            ok = self.a.feasible(ta) & self.b.feasible(tb)
+            flat = np.full(len(ta), np.inf)
+            if ok.any():
+                flat[ok] = self.clearance(ta[ok], tb[ok])[0]
+            dd = flat.reshape(len(qa), m)
+            best = dd.argmin(1)
+            val = dd[np.arange(len(qa)), best]
+            better = val < d
+            pick = np.arange(len(qa)) * m + best
+            qa[better], qb[better] = ta[pick[better]], tb[pick[better]]
+            d = np.where(better, val, d)
+            sa = np.where(better, np.minimum(sa * 1.5, 0.3), sa * 0.7)
+            sb = np.where(better, np.minimum(sb * 1.5, 0.3), sb * 0.7)
+        k = int(np.argmin(d))
+        if d[k] > -PROOF_SLACK:
+            return None, float(d[k])
+        return self._check_witness(qa[k], qb[k]), float(d[k])
+
+    def _check_witness(self, qa: np.ndarray, qb: np.ndarray) -> dict | None:
+        """The witness as a dict, re-checked from scratch (feasibility, exact distance)."""
+        qa, qb = qa[None], qb[None]
+        if not (self.a.feasible(qa)[0] and self.b.feasible(qb)[0]):
+            return None
+        dk, pk = self.clearance(qa, qb)
+        if dk[0] > -PROOF_SLACK:
+            return None
+        ra, rb = self.cell.robots[self.a.index], self.cell.robots[self.b.index]
+        i, j = self.pairs[int(pk[0])]
+
+        def edge(robot, q):
+            return {f"{jt.name}_{'deg' if jt.unit == 'rad' else 'mm'}":
+                    float(math.degrees(v) if jt.unit == "rad" else v * 1e3)
+                    for jt, v in zip(robot.joints, q[0])}  # fmt: skip
+
+        return {
+            self.a.name: edge(ra, qa),
+            self.b.name: edge(rb, qb),
+            "q": {self.a.name: qa[0].tolist(), self.b.name: qb[0].tolist()},
+            "links": [f"{ra.name}/{ra.link_names[i]}", f"{rb.name}/{rb.link_names[j]}"],
+            "axis_distance_mm": (float(dk[0]) + float(self.pair_radii[pk[0]])) * 1e3,
+            "radii_sum_mm": float(self.pair_radii[pk[0]]) * 1e3,
+        }
+
+    def prove(self, *, search: bool = True) -> PlacementProof:
+        """The certified verdict at the scene mounts."""
+        t0 = time.perf_counter()
+        ma, mb = self.cell.mounts[self.a.index], self.cell.mounts[self.b.index]
+        lb, closest, n = area_lower_bound(self.a.area, ma, self.b.area, mb)
+        stats = {"pairs_evaluated": n, "checked_pairs": len(self.pairs)}
+        if lb > self.radii:
+            return PlacementProof(PROVEN_SAFE, lb, self.radii, closest, None, math.inf,
+                                  time.perf_counter() - t0, stats)  # fmt: skip
+        w, best = self.witness() if search else (None, math.inf)
+        verdict = PROVEN_INTERSECT if w is not None else UNDECIDED
+        return PlacementProof(verdict, lb, self.radii, closest, w, best,
+                              time.perf_counter() - t0, stats)  # fmt: skip
+
+    def paper(self) -> dict:
+        """Condition (56) beside the proof (:func:`paper_criterion`)."""
+        ma, mb = self.cell.mounts[self.a.index], self.cell.mounts[self.b.index]
+        return paper_criterion(self.a.area, ma, self.b.area, mb, self.radii)
+
+
+# ---------------------------------------------------------------------------------- areas
+
+
+def urdf_area(cell: Cell, index: int, *, delta: float, budget: int, cache: Path | None,
+              write: bool = True) -> RobotArea:  # fmt: skip
+    """A URDF robot's possible area from the ``urdf-covering`` cache in ``cache`` when its
+    hash matches, else computed (:func:`coverings.urdf_layers.urdf_layers`) and written there."""
+    from .npz_file import CoveringFileError
+    from .urdf_layers import options_hash, save_urdf_layers, urdf_layers
+
+    chain = cell.robots[index]
+    key = options_hash(chain, delta, budget=budget)
+    area, source = None, ""
+    if cache is not None:
+        p = Path(cache) / f"{chain.name}_area_possible.npz"
+        try:
+            vox, meta = VoxelSet.load(p, return_metadata=True)
+            if meta.get("hash") == key:
+                area, source = vox, str(p)
+            else:
+                log.info("%s: stale (hash differs); recomputing", p)
+        except CoveringFileError as exc:
+            log.info("%s", exc)
+    if area is None:
+        t0 = time.perf_counter()
+        lay = urdf_layers(chain, delta, budget=budget)
+        area = lay.area_possible
+        source = f"computed in {time.perf_counter() - t0:.1f} s (δ = {delta * 1e3:g} mm)"
+        if cache is not None and write:
+            save_urdf_layers(chain, lay, cache)
+            source += f", written to {cache}"
+    lo, hi = chain.limits()
+
+    def sample(rng, n):
+        return lo + (hi - lo) * rng.random((n, len(lo)))
+
+    def feasible(q):
+        q = np.asarray(q, float)
+        return ((q >= lo) & (q <= hi)).all(1)
+
+    return RobotArea(chain.name, index, area, sample, feasible, lo, hi, source)
+
+
+def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None) -> RobotArea:
+    """The tripod's φ-swept certified area (frame 0 = its base frame) from the paper's layers;
+    the tripod's parameters must equal the paper scene's (the layers' hash)."""
+    from kinematics.config import load_scene
+    from kinematics.interference import check_batch
+    from kinematics.model import CellModel
+
+    from .store import layer_path, load_layers
+    from .tripod_constraints import TripodConstraints, point_feasible
+
+    robot = cell.robots[index]
+    paper = load_scene()
+    if robot.params != paper.tripod or robot.turntable != paper.turntable:
+        raise ConfigError(f"robots[{robot.name}]: the tripod's area is only stored for the "
+                          "paper's tripod parameters (assets/coverings/paper); this tripod "
+                          "differs — not supported yet")  # fmt: skip
+    layers, problems = load_layers(paper, layers_dir, names=["tripod_area_swept"])
+    if "tripod_area_swept" in problems:
+        raise ConfigError(f"tripod area: {problems['tripod_area_swept']} — run "
+                          "`multirobot covering` on the paper scene")  # fmt: skip
+    area = layers["tripod_area_swept"].possible
+    tp = robot.params
+    scene = replace(paper, tripod=tp, turntable=robot.turntable)
+    model = CellModel.from_scene(scene, pairs="tripod")
+    cons = TripodConstraints(tp, det_sign=tp.det_sign)
+    lo = np.array([j.lower for j in robot.joints])
+    hi = np.array([j.upper for j in robot.joints])
+
+    def feasible(q):
+        q = np.asarray(q, float).reshape(-1, 4)
+        ok = ((q >= lo) & (q <= hi)).all(1)
+        ok[ok] = point_feasible(cons, q[ok, :3])
+        if ok.any():
+            full = np.zeros((int(ok.sum()), 10))
+            full[:, :4] = q[ok]
+            idx = np.flatnonzero(ok)
+            ok[idx[check_batch(model, full).collide]] = False
+        return ok
+
+    def sample(rng, n):
+        rows, got = [], 0
+        for _ in range(50):
+            q = lo + (hi - lo) * rng.random((4 * n, 4))
+            q = q[feasible(q)]
+            rows.append(q)
+            got += len(q)
+            if got >= n:
+                break
+        return np.concatenate(rows)[:n]
+
+    src = str(layer_path(paper, "tripod_area_swept", layers_dir))
+    return RobotArea(robot.name, index, area, sample, feasible, lo, hi, src)
+
+
+def robot_area(cell: Cell, index: int, *, delta: float, budget: int,
+               cache: Path | None) -> RobotArea:  # fmt: skip
+    """The :class:`RobotArea` of robot ``index`` by its kind."""
+    from kinematics.robots.tripod import TripodRobot
+    from kinematics.robots.urdf_chain import UrdfChain
+
+    r = cell.robots[index]
+    if isinstance(r, UrdfChain):
+        return urdf_area(cell, index, delta=delta, budget=budget, cache=cache)
+    if isinstance(r, TripodRobot):
+        return tripod_area(cell, index)
+    raise ConfigError(f"robots[{r.name}]: no technological area for this robot kind outside "
+                      "the paper's cell (supported: urdf, tripod)")  # fmt: skip
+
+
+def robot_pairs(cell: Cell, names: list[str] | None) -> list[tuple[int, int]]:
+    """Indices of the robot pairs to check: ``names`` = [A, B] or None (every pair)."""
+    all_names = [r.name for r in cell.robots]
+    if names is None:
+        return list(itertools.combinations(range(len(all_names)), 2))
+    if len(names) != 2 or names[0] == names[1]:
+        raise ConfigError(f"--robots: expected two different robot names A,B, got {names}")
+    for n in names:
+        if n not in all_names:
+            raise ConfigError(f"--robots: {n!r} is not a robot of the cell ({all_names})")
+    return [(all_names.index(names[0]), all_names.index(names[1]))]
