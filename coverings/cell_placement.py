@@ -291,17 +291,21 @@ class CellPlacement:
 # ---------------------------------------------------------------------------------- areas
 
 
+_MEMO: dict[str, VoxelSet] = {}  # URDF areas computed in this process, by options hash
+
+
 def urdf_area(cell: Cell, index: int, *, delta: float, budget: int, cache: Path | None,
               write: bool = True) -> RobotArea:  # fmt: skip
     """A URDF robot's possible area from the ``urdf-covering`` cache in ``cache`` when its
-    hash matches, else computed (:func:`coverings.urdf_layers.urdf_layers`) and written there."""
+    hash matches, else computed (:func:`coverings.urdf_layers.urdf_layers`, once per process
+    for equal chains) and written there."""
     from .npz_file import CoveringFileError
     from .urdf_layers import options_hash, save_urdf_layers, urdf_layers
 
     chain = cell.robots[index]
     key = options_hash(chain, delta, budget=budget)
-    area, source = None, ""
-    if cache is not None:
+    area, source = _MEMO.get(key), "computed earlier in this run"
+    if area is None and cache is not None:
         p = Path(cache) / f"{chain.name}_area_possible.npz"
         try:
             vox, meta = VoxelSet.load(p, return_metadata=True)
@@ -319,6 +323,14 @@ def urdf_area(cell: Cell, index: int, *, delta: float, budget: int, cache: Path 
         if cache is not None and write:
             save_urdf_layers(chain, lay, cache)
             source += f", written to {cache}"
+    _MEMO[key] = area
+    return urdf_area_from(cell, index, area, source)
+
+
+def urdf_area_from(cell: Cell, index: int, area: VoxelSet, source: str) -> RobotArea:
+    """The :class:`RobotArea` of URDF robot ``index`` with the possible area ``area`` (its base
+    frame); feasible set: the joint box."""
+    chain = cell.robots[index]
     lo, hi = chain.limits()
 
     def sample(rng, n):

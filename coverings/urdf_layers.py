@@ -46,7 +46,7 @@ from numba import njit
 from kinematics.params import ConfigError
 from kinematics.robots.urdf_chain import FIXED, REVOLUTE, UrdfChain
 
-from .urdf_workspace import _run
+from .urdf_workspace import _run, _run_centred
 from .voxels import VoxelSet
 
 log = logging.getLogger(__name__)
@@ -307,6 +307,7 @@ def urdf_layers(
     seed: int = 0,
     frame: str | None = None,
     revolve: bool = True,
+    centred: bool = True,
 ) -> UrdfLayers:
     """Possible and certain workspace / area layers of ``chain`` (module docstring).
 
@@ -323,6 +324,9 @@ def urdf_layers(
         tool: body whose frame origin is the tool point (default: the last body).
         area: also the area layers (else they are empty).
         revolve: use the first joint's symmetry when :func:`_revolution_axis` finds it.
+        centred: intersect the paving boxes' enclosures with their mean-value form
+            (:func:`coverings.urdf_workspace._run_centred`; tighter for narrow boxes, so
+            boxes are kept sooner).
     """
     if not (isinstance(delta, (int, float)) and math.isfinite(delta) and delta > 0):
         raise ValueError(f"delta must be a finite length > 0 m, got {delta!r}")
@@ -382,8 +386,9 @@ def urdf_layers(
         boxes_lo[:, 0] = boxes_hi[:, 0] = 0.5 * (q_lo[0] + q_hi[0])
     evaluated, kept, level, budget_hit = 0, 0, 0, False
     centres: list[np.ndarray] = []
+    enclose = _run_centred if centred else _run
     while len(boxes_lo):
-        f_lo, f_hi, s_lo, s_hi = _run(chain, boxes_lo, boxes_hi)
+        f_lo, f_hi, s_lo, s_hi = enclose(chain, boxes_lo, boxes_hi)
         evaluated += len(boxes_lo)
         t_lo = np.ascontiguousarray(f_lo[:, k_tool, 9:])
         t_hi = np.ascontiguousarray(f_hi[:, k_tool, 9:])
@@ -481,6 +486,7 @@ def urdf_layers(
         "levels": level,
         "revolution_axis_xy": axis,
         "revolve": revolve,
+        "centred": centred,
         "n_random": n_random,
         "n_area_configs": n_area_configs,
         "seed": seed,
@@ -499,13 +505,13 @@ def urdf_layers(
     )  # fmt: skip
 
 
-ALGORITHM = "urdf-layers-v1"  # bump when the construction changes (part of the hash)
+ALGORITHM = "urdf-layers-v2"  # bump when the construction changes (part of the hash)
 KINDS = ("workspace_possible", "workspace_certain", "area_possible", "area_certain")
 
 
 def options_hash(chain: UrdfChain, delta: float, *, target: float | None = None,
                  tool: str | None = None, budget: int = DEFAULT_BUDGET, revolve: bool = True,
-                 n_random: int = 100_000, n_area_configs: int = 50_000, seed: int = 0) -> str:  # fmt: skip
+                 centred: bool = True, n_random: int = 100_000, n_area_configs: int = 50_000, seed: int = 0) -> str:  # fmt: skip
     """SHA-256 of everything the layers of ``urdf_layers(chain, delta, ...)`` depend on: the
     chain (tree, origins, axes, joint ranges, capsule axes), δ, the target width, the tool, the
     budget, the revolution shortcut, the certain sets' sample counts and seed, and the
@@ -518,7 +524,7 @@ def options_hash(chain: UrdfChain, delta: float, *, target: float | None = None,
         h.update(str(arr.dtype).encode() + str(arr.shape).encode() + arr.tobytes())
     target = 2.0 * float(delta) if target is None else float(target)
     tool_name = chain.body_names[_tool_index(chain, tool)]
-    opts = [budget, revolve, n_random, n_area_configs, seed]
+    opts = [budget, revolve, n_random, n_area_configs, seed, centred]
     h.update(json.dumps([float(delta), target, tool_name, *opts]).encode())
     return h.hexdigest()
 
@@ -527,7 +533,7 @@ def layers_hash(chain: UrdfChain, lay: UrdfLayers) -> str:
     """:func:`options_hash` of the options ``lay`` was built with."""
     st = lay.stats
     return options_hash(chain, lay.delta, target=lay.target, tool=lay.tool,
-                        budget=st.get("budget"), revolve=st.get("revolve"),
+                        budget=st.get("budget"), revolve=st.get("revolve"), centred=st.get("centred"),
                         n_random=st.get("n_random"), n_area_configs=st.get("n_area_configs"),
                         seed=st.get("seed"))  # fmt: skip
 

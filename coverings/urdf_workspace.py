@@ -125,3 +125,102 @@ def interval_link_segments(chain: UrdfChain, q_lo, q_hi) -> tuple[np.ndarray, np
     :meth:`UrdfChain.link_segments` over the joint boxes [q_lo, q_hi] (B, dof) [SI]."""
     _, _, s_lo, s_hi = _run(chain, q_lo, q_hi)
     return s_lo, s_hi
+
+
+# ---------------------------------------------------------------------------------------
+# The mean-value (centred) form: p(Q) ⊂ p(m) + Σ_k J_k(Q)·(Q_k − m_k), intersected with the
+# natural enclosure above. J_k(Q) = mult_k·ω_k × (p − o_k) (revolute) or mult_k·ω_k (prismatic),
+# ω_k = R(W_k)·axis_k and o_k = t(W_k) from the natural frame enclosures over Q (the joint's
+# axis and origin in the root frame; M(q) fixes its own axis), p the point's natural enclosure.
+# All in numpy with outward rounding (np.nextafter after every operation).
+
+_DOWN, _UP = -np.inf, np.inf
+
+
+def _i_add(a, b):
+    return np.nextafter(a[0] + b[0], _DOWN), np.nextafter(a[1] + b[1], _UP)
+
+
+def _i_sub(a, b):
+    return np.nextafter(a[0] - b[1], _DOWN), np.nextafter(a[1] - b[0], _UP)
+
+
+def _i_mul(a, b):
+    p = (a[0] * b[0], a[0] * b[1], a[1] * b[0], a[1] * b[1])
+    lo = np.minimum(np.minimum(p[0], p[1]), np.minimum(p[2], p[3]))
+    hi = np.maximum(np.maximum(p[0], p[1]), np.maximum(p[2], p[3]))
+    return np.nextafter(lo, _DOWN), np.nextafter(hi, _UP)
+
+
+def _i_cross(u, v):
+    """Interval cross product of (lo, hi) pairs of (B, 3) arrays."""
+    out_lo, out_hi = np.empty_like(u[0]), np.empty_like(u[0])
+    for j, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):
+        x = _i_mul((u[0][:, a], u[1][:, a]), (v[0][:, b], v[1][:, b]))
+        y = _i_mul((u[0][:, b], u[1][:, b]), (v[0][:, a], v[1][:, a]))
+        out_lo[:, j], out_hi[:, j] = _i_sub(x, y)
+    return out_lo, out_hi
+
+
+def _ancestors(chain: UrdfChain, k: int) -> list[int]:
+    """Bodies with a moving joint on the path from the root to body k (k included)."""
+    out = []
+    while k >= 0:
+        if chain.qidx[k] >= 0 and int(chain.jtype[k]) != 0:
+            out.append(k)
+        k = int(chain.parent[k])
+    return out
+
+
+def _run_centred(chain: UrdfChain, q_lo, q_hi):
+    """As :func:`_run`, with every body origin (the frames' t) and capsule end enclosure
+    intersected with its mean-value form about the box midpoint (rotations as :func:`_run`)."""
+    from kinematics.robots.urdf_chain import PRISMATIC
+
+    lo, hi = _boxes(chain, q_lo, q_hi)
+    f_lo, f_hi, s_lo, s_hi = _run(chain, lo, hi)
+    mid = np.clip(0.5 * (lo + hi), lo, hi)
+    m_flo, m_fhi, m_slo, m_shi = _run(chain, mid, mid)
+    d = (np.nextafter(lo - mid, _DOWN), np.nextafter(hi - mid, _UP))  # q − m, (B, dof)
+    joints = sorted({k for b in range(len(chain.body_names)) for k in _ancestors(chain, b)})
+    omega, origin, dq = {}, {}, {}
+    for k in joints:
+        ax = chain.axis[k]
+        w_lo = np.zeros((len(lo), 3))
+        w_hi = np.zeros((len(lo), 3))
+        for j in range(3):
+            acc = (np.zeros(len(lo)), np.zeros(len(lo)))
+            for c in range(3):
+                r = (f_lo[:, k, 3 * j + c], f_hi[:, k, 3 * j + c])
+                acc = _i_add(acc, _i_mul(r, (np.full(len(lo), ax[c]), np.full(len(lo), ax[c]))))
+            w_lo[:, j], w_hi[:, j] = acc
+        omega[k] = (w_lo, w_hi)
+        origin[k] = (f_lo[:, k, 9:], f_hi[:, k, 9:])
+        i = int(chain.qidx[k])
+        mk = np.full(len(lo), float(chain.mult[k]))
+        dq[k] = _i_mul((mk, mk), (d[0][:, i], d[1][:, i]))  # mult·(q − m), (B,)
+
+    def tighten(p, pm, anc):
+        acc = (pm[0].copy(), pm[1].copy())
+        for k in anc:
+            if int(chain.jtype[k]) == PRISMATIC:
+                jac = omega[k]
+            else:
+                jac = _i_cross(omega[k], _i_sub(p, origin[k]))
+            step = _i_mul(jac, (dq[k][0][:, None], dq[k][1][:, None]))
+            acc = _i_add(acc, step)
+        return np.maximum(p[0], acc[0]), np.minimum(p[1], acc[1])
+
+    for b in range(len(chain.body_names)):
+        anc = _ancestors(chain, b)
+        if anc:
+            p = (f_lo[:, b, 9:].copy(), f_hi[:, b, 9:].copy())
+            f_lo[:, b, 9:], f_hi[:, b, 9:] = tighten(p, (m_flo[:, b, 9:], m_fhi[:, b, 9:]), anc)
+    for c in range(len(chain.cap_body)):
+        anc = _ancestors(chain, int(chain.cap_body[c]))
+        if anc:
+            for e in range(2):
+                p = (s_lo[:, c, e].copy(), s_hi[:, c, e].copy())
+                pm = (m_slo[:, c, e], m_shi[:, c, e])
+                s_lo[:, c, e], s_hi[:, c, e] = tighten(p, pm, anc)
+    return f_lo, f_hi, s_lo, s_hi

@@ -1,0 +1,318 @@
+"""Placement between any two robots of a cell (coverings.cell_placement): the exact box-box
+distance against a convex QP, the certified bound against brute force and sampled points,
+and the verdicts on tripod_ur5 / two_pandas against an independent sampler."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from coverings.cell_placement import (
+    PROVEN_INTERSECT,
+    PROVEN_SAFE,
+    CellPlacement,
+    area_lower_bound,
+    robot_pairs,
+    tripod_area,
+    urdf_area_from,
+)
+from coverings.placement_proof import box_box_distances, cube_square_distances
+from coverings.voxels import VoxelSet
+from kinematics.cell import Cell, mount_pose, rpy_matrix
+from kinematics.params import ConfigError
+from tests import naive
+
+
+SCENES = "assets/scenes"
+
+
+def _qp_distance(ca, ha, cb, hb, rot) -> float:
+    """Distance between the two boxes by a convex QP (L-BFGS-B over both boxes' points)."""
+
+    def f(x):
+        d = ca + x[:3] - cb - rot @ x[3:]
+        return d @ d, np.r_[2 * d, -2 * rot.T @ d]
+
+    bounds = [(-h, h) for h in ha] + [(-h, h) for h in hb]
+    best = np.inf
+    for x0 in (np.zeros(6), np.r_[ha, -hb], np.r_[-ha, hb]):
+        r = minimize(f, x0, jac=True, bounds=bounds, method="L-BFGS-B",
+                     options={"ftol": 1e-16, "gtol": 1e-12, "maxiter": 1000})  # fmt: skip
+        best = min(best, float(r.fun))
+    return float(np.sqrt(max(best, 0.0)))
+
+
+def test_box_box_distances_against_qp_and_square_case():
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        ha, hb = rng.uniform(0.01, 0.1, 3), rng.uniform(0.0, 0.1, 3)
+        ca, cb = rng.normal(0, 0.15, 3), rng.normal(0, 0.15, 3)
+        rot = rpy_matrix(*rng.uniform(-np.pi, np.pi, 3))
+        d = box_box_distances(ca[None], ha, cb[None], hb, rot)[0]
+        ref = _qp_distance(ca, ha, cb, hb, rot)
+        assert d == pytest.approx(ref, abs=2e-7)
+    # the cube / square case of the paper's prover
+    delta = 0.02
+    c1, c2 = rng.normal(0, 0.05, (100, 3)), rng.normal(0, 0.05, (100, 3))
+    rot = rpy_matrix(0.3, -0.7, 1.1)
+    a = box_box_distances(c1, np.full(3, delta / 2), c2, [delta / 2, 0, delta / 2], rot)
+    np.testing.assert_allclose(a, cube_square_distances(c1, c2, rot, delta), atol=1e-14)
+
+
+def _blob(rng, n, delta, centre):
+    ijk = np.unique(rng.integers(-3, 4, (n, 3)), axis=0) + np.round(centre / delta).astype(int)
+    return VoxelSet.from_indices(ijk, delta)
+
+
+@pytest.mark.parametrize("gap", [0.3, 0.12, 0.0])
+def test_area_lower_bound_against_brute_force_and_points(gap):
+    rng = np.random.default_rng(int(gap * 100))
+    for _ in range(10):
+        a = _blob(rng, 60, 0.02, np.zeros(3))
+        b = _blob(rng, 60, 0.03, np.zeros(3))
+        ma = mount_pose(rng.normal(0, 0.05, 3), rng.uniform(-np.pi, np.pi, 3))
+        mb = mount_pose(ma[:, 3] + [gap + 0.12, 0, 0], rng.uniform(-np.pi, np.pi, 3))
+        lb, closest, _ = area_lower_bound(a, ma, b, mb)
+        # brute force over every voxel pair (in A's frame)
+        ca, cb = a.to_points(), b.to_points()
+        rel = ma[:, :3].T @ mb[:, :3]
+        cb_a = cb @ rel.T + ma[:, :3].T @ (mb[:, 3] - ma[:, 3])
+        ia, ib = np.repeat(np.arange(len(ca)), len(cb)), np.tile(np.arange(len(cb)), len(ca))
+        brute = box_box_distances(ca[ia], np.full(3, 0.01), cb_a[ib], np.full(3, 0.015), rel)
+        assert lb <= brute.min() + 1e-12
+        assert lb >= brute.min() - 2e-9  # nothing lost by the pruning
+        # sampled points of both sets (cell frame): never closer than the bound
+        pa = ca[rng.integers(0, len(ca), 20000)] + rng.uniform(-0.01, 0.01, (20000, 3))
+        pb = cb[rng.integers(0, len(cb), 20000)] + rng.uniform(-0.015, 0.015, (20000, 3))
+        pa, pb = pa @ ma[:, :3].T + ma[:, 3], pb @ mb[:, :3].T + mb[:, 3]
+        from scipy.spatial import cKDTree
+
+        assert cKDTree(pa).query(pb)[0].min() >= lb
+
+
+# ---------------------------------------------------------------------------------- cells
+
+
+@pytest.fixture(scope="module")
+def cells():
+    from coverings.urdf_layers import urdf_layers
+    from kinematics.scene_file import load_cell
+
+    out = {}
+    memo: dict = {}
+    for name in ("tripod_ur5", "two_pandas"):
+        cf = load_cell(f"{SCENES}/{name}.toml")
+        areas = {}
+        for i, r in enumerate(cf.cell.robots):
+            if hasattr(r, "limits"):
+                key = r.name.split("_")[0]
+                if key not in memo:
+                    memo[key] = urdf_layers(r, 0.05, budget=4000, n_random=2000,
+                                            n_area_configs=500).area_possible  # fmt: skip
+                areas[i] = memo[key]
+        out[name] = (cf.cell, areas)
+    return out
+
+
+def _moved(cell: Cell, index: int, position, rpy=(0.0, 0.0, 0.0)) -> Cell:
+    mounts = list(cell.mounts)
+    mounts[index] = mount_pose(position, rpy)
+    return Cell(cell.robots, tuple(mounts), cell.obstacles, cell.allowed_pairs)
+
+
+def _areas(cell, areas):
+    from kinematics.robots.tripod import TripodRobot
+
+    out = []
+    for i, r in enumerate(cell.robots):
+        if isinstance(r, TripodRobot):
+            out.append(tripod_area(cell, i))
+        else:
+            out.append(urdf_area_from(cell, i, areas[i], "test"))
+    return out
+
+
+def _tripod_feasible(robot, q):
+    """Independent of the prover's sampler: the constraints and the fused kernel's check."""
+    from dataclasses import replace
+
+    from coverings.tripod_constraints import TripodConstraints, point_feasible
+    from kinematics.config import load_scene
+    from kinematics.interference import check_batch
+    from kinematics.model import CellModel
+
+    scene = replace(load_scene(), tripod=robot.params, turntable=robot.turntable)
+    cons = TripodConstraints(robot.params, det_sign=robot.params.det_sign)
+    ok = point_feasible(cons, q[:, :3])
+    full = np.zeros((len(q), 10))
+    full[:, :4] = q
+    return ok & ~check_batch(CellModel.from_scene(scene, pairs="tripod"), full).collide
+
+
+def _random_feasible(cell, rng, n):
+    """(n, dof) random feasible joint vectors of the whole cell, drawn here."""
+    from kinematics.robots.tripod import TripodRobot
+
+    cols = []
+    for r in cell.robots:
+        lo = np.array([j.lower for j in r.joints])
+        hi = np.array([j.upper for j in r.joints])
+        if isinstance(r, TripodRobot):
+            rows, got = [], 0
+            while got < n:
+                q = lo + (hi - lo) * rng.random((3 * n, 4))
+                q = q[_tripod_feasible(r, q)]
+                rows.append(q)
+                got += len(q)
+            cols.append(np.concatenate(rows)[:n])
+        else:
+            cols.append(lo + (hi - lo) * rng.random((n, len(lo))))
+    return np.concatenate(cols, axis=1)
+
+
+def _cross_clearance(cell, ia, ib, q):
+    """(N,) least capsule clearance over every link pair between robots ia, ib."""
+    from kinematics.segments import segment_distances
+
+    seg = cell.link_segments(q)
+    offs = np.cumsum([0] + [len(r.link_names) for r in cell.robots])
+    ra = np.arange(offs[ia], offs[ia + 1])
+    rb = np.arange(offs[ib], offs[ib + 1])
+    i, j = np.repeat(ra, len(rb)), np.tile(rb, len(ra))
+    d = segment_distances(seg[:, i, 0].reshape(-1, 3), seg[:, i, 1].reshape(-1, 3),
+                          seg[:, j, 0].reshape(-1, 3), seg[:, j, 1].reshape(-1, 3))[0]  # fmt: skip
+    d = d.reshape(len(q), -1) - cell.radii[i] - cell.radii[j]
+    return d.min(1)
+
+
+def _check_witness(cell, cp, proof):
+    """The witness collides: exact distance by the naive reference, feasibility re-checked."""
+    from kinematics.robots.tripod import TripodRobot
+
+    w = proof.witness
+    q = np.concatenate([np.asarray(w["q"][r.name]) if r.name in w["q"] else
+                        np.array([j.lower for j in r.joints]) for r in cell.robots])  # fmt: skip
+    for r, qr in zip(cell.robots, cell.split(q[None])):
+        if r.name not in w["q"]:
+            continue
+        lo = np.array([j.lower for j in r.joints])
+        hi = np.array([j.upper for j in r.joints])
+        assert ((qr[0] >= lo) & (qr[0] <= hi)).all()
+        if isinstance(r, TripodRobot):
+            assert _tripod_feasible(r, qr)[0]
+    seg = cell.link_segments(q[None])[0]
+    names = [f"{r.name}/{n}" for r in cell.robots for n in r.link_names]
+    a, b = (names.index(n) for n in w["links"])
+    d = naive.segment_segment(*(list(map(float, x)) for x in (seg[a, 0], seg[a, 1], seg[b, 0],
+                                                              seg[b, 1])))  # fmt: skip
+    d = d[0] if isinstance(d, tuple) else d
+    assert float(d) < cell.radii[a] + cell.radii[b]
+
+
+def _sampler_safe(cell, ia, ib, n=100_000):
+    rng = np.random.default_rng(11)
+    least = np.inf
+    for _ in range(n // 25_000):
+        q = _random_feasible(cell, rng, 25_000)
+        least = min(least, float(_cross_clearance(cell, ia, ib, q).min()))
+    assert least > 0.0, least
+    return least
+
+
+def _prove(cell, areas, ia=0, ib=1):
+    ra = _areas(cell, areas)
+    cp = CellPlacement(cell, ra[ia], ra[ib], n_table=5000)
+    return cp, cp.prove()
+
+
+def test_tripod_ur5_at_scene_mount_and_moved(cells):
+    cell, areas = cells["tripod_ur5"]
+    # at the scene mount the UR5 reaches into the tripod ("UR5 reaches into the tripod" pose)
+    cp, proof = _prove(cell, areas)
+    assert proof.verdict == PROVEN_INTERSECT
+    _check_witness(cell, cp, proof)
+    # on top of the tripod's base: intersect
+    over = _moved(cell, 1, [0.0, 0.0, 0.2])
+    cp, proof = _prove(over, areas)
+    assert proof.verdict == PROVEN_INTERSECT
+    _check_witness(over, cp, proof)
+    # far away: safe, and 10⁵ random feasible pairs never touch
+    far = _moved(cell, 1, [8.0, 0.0, -0.3], (0, 0, np.pi))
+    cp, proof = _prove(far, areas)
+    assert proof.verdict == PROVEN_SAFE
+    assert proof.lower_bound > proof.radii
+    _sampler_safe(far, 0, 1)
+
+
+def test_two_pandas_at_scene_mount_and_moved(cells):
+    cell, areas = cells["two_pandas"]
+    cp, proof = _prove(cell, areas)
+    assert proof.verdict == PROVEN_INTERSECT  # 1 m apart, each reaches 0.85 m
+    _check_witness(cell, cp, proof)
+    far = _moved(cell, 1, [30.0, 0.0, 0.0])
+    cp, proof = _prove(far, areas)
+    assert proof.verdict == PROVEN_SAFE
+    _sampler_safe(far, 0, 1)
+    same = _moved(cell, 1, cell.mounts[0][:, 3] + [0.0, 0.0, 0.3])
+    cp, proof = _prove(same, areas)
+    assert proof.verdict == PROVEN_INTERSECT
+    _check_witness(same, cp, proof)
+
+
+def test_safe_near_the_bound_is_sound(cells):
+    """The closest mount the bound proves safe along a line: the sampler still finds no contact."""
+    cell, areas = cells["tripod_ur5"]
+    ra = _areas(cell, areas)
+    for x in np.arange(2.0, 10.0, 0.25):
+        moved = _moved(cell, 1, [x, 0.0, -0.3], (0, 0, np.pi))
+        cp = CellPlacement(moved, ra[0], ra[1], n_table=1000)
+        proof = cp.prove(search=False)
+        if proof.verdict == PROVEN_SAFE:
+            assert proof.lower_bound - proof.radii < 0.3  # the first safe step is near the bound
+            _sampler_safe(moved, 0, 1)
+            break
+    else:
+        pytest.fail("no safe mount found up to 10 m")
+
+
+def test_robot_pairs_and_bad_names(cells):
+    cell, _ = cells["two_pandas"]
+    assert robot_pairs(cell, None) == [(0, 1)]
+    assert robot_pairs(cell, ["panda_right", "panda_left"]) == [(1, 0)]
+    for bad in (["panda_left"], ["panda_left", "panda_left"], ["panda_left", "nobody"]):
+        with pytest.raises(ConfigError, match="--robots"):
+            robot_pairs(cell, bad)
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "commands.cli", "placement", *args],
+                          capture_output=True, text=True, cwd=cwd)  # fmt: skip
+
+
+def test_cli_any_cell(tmp_path):
+    r = _cli(f"{SCENES}/tripod_ur5.toml", "--json", "--urdf-delta-mm", "100", "--urdf-budget",
+             "2000", "--layers", str(tmp_path))  # fmt: skip
+    assert r.returncode == 1, r.stderr  # not proven safe
+    out = json.loads(r.stdout)
+    (pair,) = out["robot_pairs"]
+    assert pair["robots"] == ["tripod", "ur5"]
+    assert pair["verdict"] == PROVEN_INTERSECT and pair["witness"]["links"]
+    assert pair["paper"]["verdict"] == "intersect"
+    assert "computed" in out["areas"]["ur5"]["source"]
+    assert (tmp_path / "ur5_area_possible.npz").exists()
+    # the second run reads the cache
+    r = _cli(f"{SCENES}/tripod_ur5.toml", "--json", "--urdf-delta-mm", "100", "--urdf-budget",
+             "2000", "--layers", str(tmp_path), "--robots", "ur5,tripod")  # fmt: skip
+    out = json.loads(r.stdout)
+    assert out["areas"]["ur5"]["source"].endswith("ur5_area_possible.npz")
+    assert out["robot_pairs"][0]["robots"] == ["ur5", "tripod"]
+    # bad input: exit 2 naming the option
+    for extra in (["--robots", "ur5,nobody"], ["--x-mm", "100"], ["--criterion", "paper"]):
+        r = _cli(f"{SCENES}/tripod_ur5.toml", *extra, "--layers", str(tmp_path))
+        assert r.returncode == 2, (extra, r.stderr)
+        assert extra[0] in r.stderr
