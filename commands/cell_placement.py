@@ -77,8 +77,10 @@ def run_cell(args, cf) -> int:
                      f"({a['source']}; {a['seconds']:.1f} s)")  # fmt: skip
     for e in out["robot_pairs"]:
         a, b = e["robots"]
-        s = (f"  {a} -- {b}: {e['verdict']}: lower bound {e['lower_bound_mm']:.1f} mm vs radii "
-             f"{e['radii_sum_mm']:.1f} mm")
+        s = (
+            f"  {a} -- {b}: {e['verdict']}: lower bound {e['lower_bound_mm']:.1f} mm vs radii "
+            f"{e['radii_sum_mm']:.1f} mm"
+        )
         if e["witness"]:
             w = e["witness"]
             s += f"; witness {w['links'][0]} -- {w['links'][1]} at {w['axis_distance_mm']:.1f} mm"
@@ -87,8 +89,10 @@ def run_cell(args, cf) -> int:
             if e["best_clearance_mm"] is not None:
                 s += f", least clearance found {e['best_clearance_mm']:.1f} mm"
         p = e["paper"]
-        s += (f"  [paper (56): {p['verdict']}, Δ = {p['distance_mm']:.1f} mm, threshold "
-              f"{p['threshold_mm']:.1f} mm]")
+        s += (
+            f"  [paper (56): {p['verdict']}, Δ = {p['distance_mm']:.1f} mm, threshold "
+            f"{p['threshold_mm']:.1f} mm]"
+        )
         lines.append(s)
     print("\n".join(lines))  # noqa: T201
     return 0 if ok else 1

@@ -46,6 +46,7 @@ from kinematics.cell import Cell
 from kinematics.params import ConfigError
 from kinematics.segments import segment_distances
 
+from .placement import surface_indices
 from .placement_proof import (
     PROOF_SLACK,
     PROVEN_INTERSECT,
@@ -54,7 +55,6 @@ from .placement_proof import (
     PlacementProof,
     box_box_distances,
 )
-from .placement import surface_indices
 from .voxels import VoxelSet
 
 log = logging.getLogger(__name__)
@@ -198,8 +198,9 @@ class CellPlacement:
         sa, sb = self._segments(self.a, qa), self._segments(self.b, qb)
         i, j = self.pairs[:, 0], self.pairs[:, 1]
         n, p = len(qa), len(self.pairs)
-        d = segment_distances(sa[:, i, 0].reshape(-1, 3), sa[:, i, 1].reshape(-1, 3),
-                              sb[:, j, 0].reshape(-1, 3), sb[:, j, 1].reshape(-1, 3))[0]  # fmt: skip
+        a0, a1 = sa[:, i, 0].reshape(-1, 3), sa[:, i, 1].reshape(-1, 3)
+        b0, b1 = sb[:, j, 0].reshape(-1, 3), sb[:, j, 1].reshape(-1, 3)
+        d = segment_distances(a0, a1, b0, b1)[0]
         d = d.reshape(n, p) - self.pair_radii
         k = d.argmin(1)
         return d[np.arange(n), k], k
@@ -299,16 +300,20 @@ def urdf_area(cell: Cell, index: int, *, delta: float, budget: int, cache: Path 
     """A URDF robot's possible area from the ``urdf-covering`` cache in ``cache`` when its
     hash matches, else computed (:func:`coverings.urdf_layers.urdf_layers`, once per process
     for equal chains) and written there."""
+    from kinematics.robots.urdf_chain import UrdfChain
+
     from .npz_file import CoveringFileError
     from .urdf_layers import options_hash, save_urdf_layers, urdf_layers
 
     chain = cell.robots[index]
+    if not isinstance(chain, UrdfChain):
+        raise ConfigError(f"robots[{chain.name}]: not a URDF robot")
     key = options_hash(chain, delta, budget=budget)
     area, source = _MEMO.get(key), "computed earlier in this run"
     if area is None and cache is not None:
         p = Path(cache) / f"{chain.name}_area_possible.npz"
         try:
-            vox, meta = VoxelSet.load(p, return_metadata=True)
+            vox, meta = VoxelSet.load(p, return_metadata=True)  # type: ignore[misc]
             if meta.get("hash") == key:
                 area, source = vox, str(p)
             else:
@@ -331,7 +336,7 @@ def urdf_area_from(cell: Cell, index: int, area: VoxelSet, source: str) -> Robot
     """The :class:`RobotArea` of URDF robot ``index`` with the possible area ``area`` (its base
     frame); feasible set: the joint box."""
     chain = cell.robots[index]
-    lo, hi = chain.limits()
+    lo, hi = chain.limits()  # type: ignore[attr-defined]
 
     def sample(rng, n):
         return lo + (hi - lo) * rng.random((n, len(lo)))
@@ -349,11 +354,14 @@ def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None) -> Robot
     from kinematics.config import load_scene
     from kinematics.interference import check_batch
     from kinematics.model import CellModel
+    from kinematics.robots.tripod import TripodRobot
 
     from .store import layer_path, load_layers
     from .tripod_constraints import TripodConstraints, point_feasible
 
     robot = cell.robots[index]
+    if not isinstance(robot, TripodRobot):
+        raise ConfigError(f"robots[{robot.name}]: not a tripod")
     paper = load_scene()
     if robot.params != paper.tripod or robot.turntable != paper.turntable:
         raise ConfigError(f"robots[{robot.name}]: the tripod's area is only stored for the "

@@ -307,7 +307,7 @@ def urdf_layers(
     seed: int = 0,
     frame: str | None = None,
     revolve: bool = True,
-    centred: bool = True,
+    centred: bool = False,
 ) -> UrdfLayers:
     """Possible and certain workspace / area layers of ``chain`` (module docstring).
 
@@ -326,7 +326,8 @@ def urdf_layers(
         revolve: use the first joint's symmetry when :func:`_revolution_axis` finds it.
         centred: intersect the paving boxes' enclosures with their mean-value form
             (:func:`coverings.urdf_workspace._run_centred`; tighter for narrow boxes, so
-            boxes are kept sooner).
+            boxes are kept sooner; measured on the UR5: the same volumes at budgets that
+            leave the kept boxes wide, 1.7-5× slower — off by default).
     """
     if not (isinstance(delta, (int, float)) and math.isfinite(delta) and delta > 0):
         raise ValueError(f"delta must be a finite length > 0 m, got {delta!r}")
@@ -511,7 +512,8 @@ KINDS = ("workspace_possible", "workspace_certain", "area_possible", "area_certa
 
 def options_hash(chain: UrdfChain, delta: float, *, target: float | None = None,
                  tool: str | None = None, budget: int = DEFAULT_BUDGET, revolve: bool = True,
-                 centred: bool = True, n_random: int = 100_000, n_area_configs: int = 50_000, seed: int = 0) -> str:  # fmt: skip
+                 centred: bool = False, n_random: int = 100_000, n_area_configs: int = 50_000,
+                 seed: int = 0) -> str:  # fmt: skip
     """SHA-256 of everything the layers of ``urdf_layers(chain, delta, ...)`` depend on: the
     chain (tree, origins, axes, joint ranges, capsule axes), δ, the target width, the tool, the
     budget, the revolution shortcut, the certain sets' sample counts and seed, and the
@@ -533,9 +535,10 @@ def layers_hash(chain: UrdfChain, lay: UrdfLayers) -> str:
     """:func:`options_hash` of the options ``lay`` was built with."""
     st = lay.stats
     return options_hash(chain, lay.delta, target=lay.target, tool=lay.tool,
-                        budget=st.get("budget"), revolve=st.get("revolve"), centred=st.get("centred"),
-                        n_random=st.get("n_random"), n_area_configs=st.get("n_area_configs"),
-                        seed=st.get("seed"))  # fmt: skip
+                        budget=st["budget"], revolve=st["revolve"],
+                        centred=st.get("centred", False),
+                        n_random=st["n_random"], n_area_configs=st["n_area_configs"],
+                        seed=st["seed"])  # fmt: skip
 
 
 def save_urdf_layers(chain: UrdfChain, lay: UrdfLayers, directory: str | Path) -> list[Path]:

@@ -27,7 +27,6 @@ from kinematics.cell import Cell, mount_pose, rpy_matrix
 from kinematics.params import ConfigError
 from tests import naive
 
-
 SCENES = "assets/scenes"
 
 
@@ -208,9 +207,8 @@ def _check_witness(cell, cp, proof):
     seg = cell.link_segments(q[None])[0]
     names = [f"{r.name}/{n}" for r in cell.robots for n in r.link_names]
     a, b = (names.index(n) for n in w["links"])
-    d = naive.segment_segment(*(list(map(float, x)) for x in (seg[a, 0], seg[a, 1], seg[b, 0],
-                                                              seg[b, 1])))  # fmt: skip
-    d = d[0] if isinstance(d, tuple) else d
+    d = naive.segment_segment(seg[a, 0][None], seg[a, 1][None], seg[b, 0][None],
+                              seg[b, 1][None])[0][0]  # fmt: skip
     assert float(d) < cell.radii[a] + cell.radii[b]
 
 

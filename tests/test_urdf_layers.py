@@ -222,3 +222,15 @@ def test_hash_covers_the_options_that_change_the_sets(planar, planar_layers):
     for k, v in (("revolve", not planar_layers.stats["revolve"]), ("seed", 1), ("n_random", 7)):
         other = replace(planar_layers, stats={**planar_layers.stats, k: v})
         assert layers_hash(planar, other) != key, k
+
+
+def test_centred_layers_stay_outer(planar):
+    """The paving with the mean-value form: every sample inside possible; never larger."""
+    lay = urdf_layers(planar, 0.02, n_random=5000, n_area_configs=2000, centred=True)
+    nat = urdf_layers(planar, 0.02, n_random=5000, n_area_configs=2000)
+    _check_possible(planar, lay, 100_000, 41)
+    assert lay.area_possible.count <= nat.area_possible.count
+    assert lay.stats["centred"] and not nat.stats["centred"]
+    from coverings.urdf_layers import layers_hash
+
+    assert layers_hash(planar, lay) != layers_hash(planar, nat)

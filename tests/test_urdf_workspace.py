@@ -79,3 +79,46 @@ def test_bad_boxes(tmp_path):
         interval_link_segments(chain, np.zeros((2, 3)), np.zeros((1, 3)))
     with pytest.raises(ValueError, match=r"q_lo: expected shape \(N, 3\)"):
         interval_link_segments(chain, np.zeros((1, 2)), np.zeros((1, 2)))
+
+
+def _check_centred(chain, rel_width, seed, n_boxes=40, m=100):
+    """The mean-value form: holds every sample, never wider than the natural enclosure."""
+    from coverings.urdf_workspace import _run, _run_centred
+
+    rng = np.random.default_rng(seed)
+    a, b = _random_boxes(chain, n_boxes, rng, rel_width)
+    f_lo, f_hi, s_lo, s_hi = _run_centred(chain, a, b)
+    n_flo, n_fhi, n_slo, n_shi = _run(chain, a, b)
+    q = _samples_in(a, b, m, rng)
+    seg = chain.link_segments(q).reshape(n_boxes, m, *s_lo.shape[1:])
+    org = chain.frames(q)[..., 3].reshape(n_boxes, m, -1, 3)
+    assert (seg >= s_lo[:, None]).all() and (seg <= s_hi[:, None]).all()
+    assert (org >= f_lo[:, None, :, 9:]).all() and (org <= f_hi[:, None, :, 9:]).all()
+    assert (s_lo >= n_slo).all() and (s_hi <= n_shi).all()
+    assert (f_lo[..., 9:] >= n_flo[..., 9:]).all() and (f_hi[..., 9:] <= n_fhi[..., 9:]).all()
+    return (s_hi - s_lo).max(), (n_shi - n_slo).max()
+
+
+@pytest.mark.parametrize("rel_width", [1e-9, 1e-3, 0.05, 1.0])
+def test_centred_form_is_sound_on_the_tree(tmp_path, rel_width):
+    chain = uc.load_urdf_chain(_write_tree(tmp_path))  # continuous, prismatic, mimic, fixed
+    _check_centred(chain, rel_width, seed=5)
+
+
+@needs_robots
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_centred_form_is_sound_and_tighter(robot, request):
+    chain = request.getfixturevalue(robot)
+    for rel_width in (1e-6, 0.02, 0.3):
+        _check_centred(chain, rel_width, seed=9)
+    # narrow boxes: the mean-value form is clearly tighter (measured ~1/3 at ±0.025 rad)
+    from coverings.urdf_workspace import _run, _run_centred
+
+    rng = np.random.default_rng(2)
+    lo, hi = chain.limits()
+    c = rng.uniform(lo, hi, (50, len(lo)))
+    a, b = np.maximum(c - 0.025, lo), np.minimum(c + 0.025, hi)
+    nat, cen = _run(chain, a, b), _run_centred(chain, a, b)
+    assert (cen[3] - cen[2]).max(axis=(1, 2, 3)).mean() < 0.9 * (nat[3] - nat[2]).max(
+        axis=(1, 2, 3)
+    ).mean()
