@@ -130,7 +130,7 @@ def test_check_shipped_scene_poses(capsys):
 
 
 @needs_robots
-@pytest.mark.parametrize("cmd", ["covering", "placement", "reproduce"])
+@pytest.mark.parametrize("cmd", ["covering", "reproduce"])  # placement: test_cell_placement
 def test_paper_only_commands_refuse_other_cells(cmd, capsys):
     rc = cli_main([cmd, str(SCENES / "tripod_ur5.toml")] if cmd != "reproduce"
                   else [cmd, "--scene", str(SCENES / "tripod_ur5.toml")])  # fmt: skip
