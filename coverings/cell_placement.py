@@ -90,9 +90,12 @@ def _in_set(vox: VoxelSet, pts: np.ndarray) -> np.ndarray:
     return vox.contains_indices(ijk)
 
 
-def area_lower_bound(a: VoxelSet, mount_a, b: VoxelSet, mount_b) -> tuple[float, np.ndarray, int]:
+def area_lower_bound(a: VoxelSet, mount_a, b: VoxelSet, mount_b, *,
+                     enough: float | None = None) -> tuple[float, np.ndarray, int]:  # fmt: skip
     """(L [m], closest (2, 3) cell frame, pairs evaluated): certified lower bound of the
-    distance between voxel set ``a`` at ``mount_a`` (3, 4) and ``b`` at ``mount_b``."""
+    distance between voxel set ``a`` at ``mount_a`` (3, 4) and ``b`` at ``mount_b``; the
+    least cube distance when L ≤ ``enough`` [m] (or ``enough`` is None), else possibly only
+    the nearest centre distance − both half diagonals (still > ``enough``)."""
     ma, mb = np.asarray(mount_a, float), np.asarray(mount_b, float)
     ra, ta, rb, tb = ma[:, :3], ma[:, 3], mb[:, :3], mb[:, 3]
     sa, sb = _surface_centres(a), _surface_centres(b)
@@ -110,18 +113,36 @@ def area_lower_bound(a: VoxelSet, mount_a, b: VoxelSet, mount_b) -> tuple[float,
             pa = ra @ own[k] + ta
             return 0.0, np.array([pa, pa]), 0
     tree = cKDTree(sa)
-    dnn, _ = tree.query(b_in_a, k=1)
-    upper = float(dnn.min())  # ≥ the least exact distance (cube distance ≤ centre distance)
+    dnn, nn = tree.query(b_in_a, k=1)
     rho = math.sqrt(3.0) / 2 * (a.delta + b.delta) * (1 + 1e-9) + 1e-12
-    near = np.flatnonzero(dnn <= upper + rho)
-    lists = tree.query_ball_point(b_in_a[near], upper + rho)
-    bi = np.repeat(near, [len(v) for v in lists])
-    ai = np.concatenate([np.asarray(v, dtype=np.int64) for v in lists])
-    d = box_box_distances(sa[ai], np.full(3, a.delta / 2), b_in_a[bi], np.full(3, b.delta / 2),
-                          rel)  # fmt: skip
-    k = int(np.argmin(d))
-    closest = np.array([ra @ sa[ai[k]] + ta, rb @ sb[bi[k]] + tb])
-    return max(0.0, float(d[k]) - PROOF_SLACK), closest, len(d)
+    half_a, half_b = np.full(3, a.delta / 2), np.full(3, b.delta / 2)
+    k0 = int(np.argmin(dnn))
+    if enough is not None and dnn[k0] - rho > enough:  # every pair is at least this far
+        closest = np.array([ra @ sa[nn[k0]] + ta, rb @ sb[k0] + tb])
+        return max(0.0, float(dnn[k0]) - rho - PROOF_SLACK), closest, 0
+    # exact pair distances, B centres by increasing nearest-centre distance, in chunks; a
+    # pair closer than the best so far has its centres within best + ρ (ball query)
+    order = np.argsort(dnn)
+    best = float(box_box_distances(sa[nn[k0]][None], half_a, b_in_a[k0][None], half_b, rel)[0])
+    best_pair = (int(nn[k0]), k0)
+    n_pairs = 1
+    for c in range(0, len(order), 256):
+        chunk = order[c : c + 256]
+        chunk = chunk[dnn[chunk] <= best + rho]
+        if not len(chunk):
+            break
+        lists = tree.query_ball_point(b_in_a[chunk], best + rho)
+        bi = np.repeat(chunk, [len(v) for v in lists])
+        ai = np.concatenate([np.asarray(v, dtype=np.int64) for v in lists])
+        if not len(ai):
+            continue
+        d = box_box_distances(sa[ai], half_a, b_in_a[bi], half_b, rel)
+        n_pairs += len(d)
+        k = int(np.argmin(d))
+        if d[k] < best:
+            best, best_pair = float(d[k]), (int(ai[k]), int(bi[k]))
+    closest = np.array([ra @ sa[best_pair[0]] + ta, rb @ sb[best_pair[1]] + tb])
+    return max(0.0, best - PROOF_SLACK), closest, n_pairs
 
 
 def paper_criterion(a: VoxelSet, mount_a, b: VoxelSet, mount_b, radii: float) -> dict:
@@ -273,7 +294,7 @@ class CellPlacement:
         """The certified verdict at the scene mounts."""
         t0 = time.perf_counter()
         ma, mb = self.cell.mounts[self.a.index], self.cell.mounts[self.b.index]
-        lb, closest, n = area_lower_bound(self.a.area, ma, self.b.area, mb)
+        lb, closest, n = area_lower_bound(self.a.area, ma, self.b.area, mb, enough=self.radii)
         stats = {"pairs_evaluated": n, "checked_pairs": len(self.pairs)}
         if lb > self.radii:
             return PlacementProof(PROVEN_SAFE, lb, self.radii, closest, None, math.inf,

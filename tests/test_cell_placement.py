@@ -85,6 +85,9 @@ def test_area_lower_bound_against_brute_force_and_points(gap):
         brute = box_box_distances(ca[ia], np.full(3, 0.01), cb_a[ib], np.full(3, 0.015), rel)
         assert lb <= brute.min() + 1e-12
         assert lb >= brute.min() - 2e-9  # nothing lost by the pruning
+        lb2 = area_lower_bound(a, ma, b, mb, enough=0.05)[0]  # the shortcut above 'enough'
+        assert lb2 <= brute.min() + 1e-12
+        assert lb2 > 0.05 or lb2 == lb
         # sampled points of both sets (cell frame): never closer than the bound
         pa = ca[rng.integers(0, len(ca), 20000)] + rng.uniform(-0.01, 0.01, (20000, 3))
         pb = cb[rng.integers(0, len(cb), 20000)] + rng.uniform(-0.015, 0.015, (20000, 3))
@@ -111,7 +114,9 @@ def cells():
             if hasattr(r, "limits"):
                 key = r.name.split("_")[0]
                 if key not in memo:
-                    memo[key] = urdf_layers(r, 0.05, budget=4000, n_random=2000,
+                    # coarse (the Panda's 7-joint paving is loose at any small budget)
+                    delta = 0.05 if key == "ur5" else 0.1
+                    memo[key] = urdf_layers(r, delta, budget=4000, n_random=2000,
                                             n_area_configs=500).area_possible  # fmt: skip
                 areas[i] = memo[key]
         out[name] = (cf.cell, areas)
