@@ -73,8 +73,8 @@ ARM_JOINT_KEYS = ("theta1_deg", "theta2_deg", "theta3_deg", "x_mm", "y_mm", "lam
 PAPER_CELL_ONLY = (
     "this command works on the paper's cell only today: one robot of kind 'tripod' followed "
     "by one of kind 'planar_arm', both with the identity mount, no allowed_pairs (kinds "
-    "'urdf' and other layouts: `multirobot check`, `pairs`, `view` and `trajectory` work on "
-    "any scene)"
+    "'urdf' and other layouts: `multirobot check`, `pairs`, `view`, `trajectory` and "
+    "`placement SCENE --robots A,B` work on any scene)"
 )
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 _ROBOT_KEYS = ("name", "kind", "mount", "joints")
