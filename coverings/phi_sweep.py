@@ -186,8 +186,77 @@ def _kernel_mark_cells(ijk, rot, tr, delta, org, mask, grow, axis):
     return lost.sum()
 
 
+@njit(cache=True, parallel=True)
+def _kernel_mark_columns(cols, ptr, runs, rot, tr, delta, org, mask, grow, axis):
+    """:func:`_kernel_mark_cells` for motions that keep the y axis (R e_y = e_y, one t_y):
+    a cell's marks then depend on its y only by the same shift, so each column (x, z)
+    (cols (C, 2) voxel indices) is tested once at y = 0 and its marks are laid along each
+    of its runs of consecutive y (runs[ptr[n]:ptr[n + 1]] = (y_first, y_last)); the axis
+    must be parallel to y (ρ is then independent of y). Returns #voxels off the grid."""
+    b = 0.5
+    lost = np.zeros(cols.shape[0], np.int64)
+    for n in prange(cols.shape[0]):
+        x = float(cols[n, 0])
+        z = float(cols[n, 1])
+        wx = x - axis[0] / delta
+        wz = z - axis[2] / delta
+        rho = math.sqrt(wz * wz + wx * wx) + 0.5 * math.sqrt(3.0)
+        for k in range(rot.shape[0]):
+            a = b
+            if grow[k] > 0.0:
+                a = b + grow[k] * rho * (1.0 + 1e-12) + _GROW_SLACK
+            c0 = rot[k, 0, 0] * x + rot[k, 0, 2] * z + tr[k, 0] / delta
+            c1 = tr[k, 1] / delta
+            c2 = rot[k, 2, 0] * x + rot[k, 2, 2] * z + tr[k, 2] / delta
+            e0 = a * (abs(rot[k, 0, 0]) + abs(rot[k, 0, 2]))
+            e2 = a * (abs(rot[k, 2, 0]) + abs(rot[k, 2, 2]))
+            i0 = np.int64(math.floor(c0 - e0 - 0.5))
+            i1 = np.int64(math.ceil(c0 + e0 + 0.5))
+            j0 = np.int64(math.floor(c1 - a - 0.5))
+            j1 = np.int64(math.ceil(c1 + a + 0.5))
+            m0 = np.int64(math.floor(c2 - e2 - 0.5))
+            m1 = np.int64(math.ceil(c2 + e2 + 0.5))
+            for i in range(i0, i1 + 1):
+                u = i - org[0]
+                for m in range(m0, m1 + 1):
+                    w = m - org[2]
+                    for j in range(j0, j1 + 1):
+                        if not _boxes_meet(i - c0, j - c1, m - c2, rot, k, a, b):
+                            continue
+                        for r in range(ptr[n], ptr[n + 1]):
+                            v0 = runs[r, 0] + j - org[1]
+                            v1 = runs[r, 1] + j - org[1]
+                            if (0 <= u < mask.shape[0] and 0 <= w < mask.shape[2] and v0 >= 0
+                                    and v1 < mask.shape[1]):  # fmt: skip
+                                for v in range(v0, v1 + 1):
+                                    mask[u, v, w] = True
+                            else:
+                                lost[n] += v1 - v0 + 1
+    return lost.sum()
+
+
+def _columns(ijk: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(cols (C, 2) (x, z) indices, ptr (C + 1,), runs (N_runs, 2) (y_first, y_last)) of the
+    voxel indices ijk (N, 3): the runs of consecutive y of each column."""
+    s = ijk[np.lexsort((ijk[:, 1], ijk[:, 2], ijk[:, 0]))]
+    new_col = np.r_[True, (s[1:, 0] != s[:-1, 0]) | (s[1:, 2] != s[:-1, 2])]
+    start = np.flatnonzero(new_col | np.r_[True, s[1:, 1] != s[:-1, 1] + 1])
+    end = np.r_[start[1:], len(s)] - 1
+    runs = np.ascontiguousarray(np.c_[s[start, 1], s[end, 1]])
+    first = np.flatnonzero(new_col[start])
+    cols = np.ascontiguousarray(s[start[first]][:, [0, 2]])
+    return cols, np.r_[first, len(runs)].astype(np.int64), runs
+
+
+def _keeps_y(rot: np.ndarray, tr: np.ndarray, axis: np.ndarray) -> bool:
+    """Do all motions keep the y axis (exactly), with one t_y, and the axis parallel to y?"""
+    ey = np.array([0.0, 1.0, 0.0])
+    return bool((rot[:, 1, :] == ey).all() and (rot[:, :, 1] == ey).all()
+                and (tr[:, 1] == tr[0, 1]).all() and axis[3] == 0.0 and axis[5] == 0.0)  # fmt: skip
+
+
 def sweep_cells_outer(vox: VoxelSet, rotations, translations, *, frame=None, grow=None,
-                      axis=None) -> VoxelSet:  # fmt: skip
+                      axis=None, by_columns: bool = True) -> VoxelSet:  # fmt: skip
     """Every voxel (same δ) meeting ``R_k C + t_k`` for a cell C (half-open cube of side δ)
     of ``vox`` and a motion k: holds every moved point of every cell (guaranteed outer set).
 
@@ -197,7 +266,10 @@ def sweep_cells_outer(vox: VoxelSet, rotations, translations, *, frame=None, gro
     point's distance from the axis. The moved cell is then enlarged by grow[k]·ρ_max (its
     half side: a cube of half side 0.5δ + e, same axes, holds the cell plus every point
     within e of it). For rotations about the axis by ω ∈ [-w/2, w/2]: grow = 2 sin(w/4)
-    (the chord from the middle angle to an end)."""
+    (the chord from the middle angle to an end).
+
+    Motions that keep the y axis (the tilt's) take the same test once per column of cells
+    (:func:`_kernel_mark_columns`; ``by_columns=False``: cell by cell, for comparison)."""
     rot, tr = _motions(rotations, translations)
     delta = vox.delta
     if vox.is_empty:
@@ -218,7 +290,11 @@ def sweep_cells_outer(vox: VoxelSet, rotations, translations, *, frame=None, gro
     org, shape = _grid_for(lo, hi, rot, tr, delta, 2 * delta + 2 * float(g.max()) * rho_max)
     mask = np.zeros(shape, np.bool_)
     ijk = np.ascontiguousarray(vox.to_indices())
-    lost = _kernel_mark_cells(ijk, rot, tr, float(delta), org, mask, g, ax)
+    if by_columns and _keeps_y(rot, tr, ax):
+        cols, ptr, runs = _columns(ijk)
+        lost = _kernel_mark_columns(cols, ptr, runs, rot, tr, float(delta), org, mask, g, ax)
+    else:
+        lost = _kernel_mark_cells(ijk, rot, tr, float(delta), org, mask, g, ax)
     if lost:
         raise RuntimeError(f"{lost} moved cells fell outside the grid (bug)")
     return VoxelSet.from_dense(mask, org, delta, frame=frame)

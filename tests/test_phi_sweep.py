@@ -139,3 +139,24 @@ def test_grow_is_refused_without_an_axis_or_when_negative():
     assert sweep_cells_outer(v, r, np.zeros((1, 3)), grow=[0.0],
                              axis=(np.zeros(3), np.array([0.0, 1.0, 0.0]))) == \
         sweep_cells_outer(v, r, np.zeros((1, 3)))  # fmt: skip
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 5), st.booleans())
+def test_columns_give_the_cell_by_cell_result(seed, k, grown):
+    """Motions keeping the y axis (the tilt's) take the column kernel: the same voxels as the
+    cell-by-cell test, for sets with runs along y, gaps and a y translation."""
+    rng = np.random.default_rng(seed)
+    ijk = rng.integers(-6, 7, size=(300, 3))
+    ijk = np.concatenate([ijk, ijk[:40] + [0, 1, 0], ijk[:40] + [0, 2, 0]])
+    vox = VoxelSet.from_indices(ijk, DELTA)
+    rot = np.array([rot_y(a) for a in rng.uniform(-1.6, 1.6, k)])
+    rot[0] = rot_y(0.0) if seed % 3 == 0 else rot[0]
+    tr = rng.normal(scale=0.03, size=(k, 3))
+    tr[:, 1] = tr[0, 1] if seed % 2 else 0.0
+    kw = {}
+    if grown:
+        kw = {"grow": rng.uniform(0, 0.02, k),
+              "axis": (np.array([rng.normal(scale=0.05), 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))}  # fmt: skip
+    fast = sweep_cells_outer(vox, rot, tr, **kw)
+    assert fast == sweep_cells_outer(vox, rot, tr, by_columns=False, **kw)

@@ -156,26 +156,39 @@ def test_random_placements_never_contradict(scene, prover):
             assert proof.witness["axis_distance_mm"] * MM <= proof.radii
 
 
+N_RANDOM_SHIFTED = 200  # random placements of the lattice test (issue 16), besides Fig. 13
+N_SHIFTS = 8  # lattices: the shipped one and 7 shifted by random fractions of δ per axis
+
+
 @pytest.mark.slow
-def test_proven_verdicts_do_not_depend_on_the_lattice(scene):
-    """Both areas recomputed on lattices shifted by random fractions of δ (8 shifts, the first
-    the shipped one): over the three Fig. 13 placements and 24 random ones, no placement is
-    proven safe on one lattice and proven to intersect on another, and every bound stays
-    below the axis distances of sampled feasible configurations."""
+def test_proven_verdicts_do_not_depend_on_the_lattice(scene, record_property):
+    """Both areas recomputed on lattices shifted by random fractions of δ (N_SHIFTS, the
+    first the shipped one), each built once and reused for every placement: over the three
+    Fig. 13 placements and N_RANDOM_SHIFTED random ones, no proven verdict changes with the
+    lattice (a placement is never proven safe on one lattice and proven to intersect on
+    another; Fig. 13 keeps safe / intersect / intersect on every lattice), every bound stays
+    below the axis distances of sampled feasible configurations and of the witness found.
+
+    The witness search does not look at the lattice (it draws configurations), so it runs
+    once per placement; the full verdict (:meth:`PlacementProver.prove`) runs for Fig. 13
+    on every lattice, the random placements take each lattice's certified bound."""
     from coverings.serial_workspace import serial_workspace
     from coverings.workspace import certified_tripod_area, tripod_workspace
 
     rng = np.random.default_rng(23)
     delta = scene.covering.delta
     paving = tripod_workspace(scene, area=False, check_links=False).paving
-    placements = list(FIG13.values()) + [
+    fig = [FIG13[k] for k in "abc"]
+    placements = fig + [
         (rng.uniform(-0.5, 0.0), rng.uniform(-0.5, 0.0), rng.uniform(0, 2 * math.pi))
-        for _ in range(24)
+        for _ in range(N_RANDOM_SHIFTED)
     ]
     q7 = _own_feasible_pairs(scene, 3_000, rng, scene.pose.phi)
-    d_min = [_axis_distances(scene, q7, pl).min() for pl in placements]
-    seen: list[set] = [set() for _ in placements]
-    for k in range(8):
+    d_min = np.array([_axis_distances(scene, q7, pl).min() for pl in placements])
+    bounds = np.zeros((N_SHIFTS, len(placements)))
+    fig_verdicts: list[list[str]] = []
+    provers = []
+    for k in range(N_SHIFTS):
         off_t = np.zeros(3) if k == 0 else rng.random(3) * delta
         off_s = (0.0, 0.0) if k == 0 else tuple(rng.random(2) * delta)
         tri = certified_tripod_area(scene, paving, offset=off_t)
@@ -183,13 +196,33 @@ def test_proven_verdicts_do_not_depend_on_the_lattice(scene):
         pr = PlacementProver(scene, tri, sw.area_inner | sw.area_boundary, phi=scene.pose.phi,
                              n_tripod=2000, n_serial=2000, seed=k, tripod_offset=off_t,
                              serial_offset=off_s)  # fmt: skip
-        for i, pl in enumerate(placements):
-            proof = pr.prove(*pl)
-            assert proof.lower_bound <= d_min[i]
-            seen[i].add(proof.verdict)
-    for i, v in enumerate(seen):
-        assert not {PROVEN_SAFE, PROVEN_INTERSECT} <= v, (placements[i], v)
-    assert any(PROVEN_SAFE in v for v in seen) and any(PROVEN_INTERSECT in v for v in seen)
+        bounds[k] = [pr.lower_bound(*pl)[0] for pl in placements]
+        fig_verdicts.append([pr.prove(*pl).verdict for pl in fig])
+        provers.append(pr)
+    assert (bounds <= d_min).all()  # no bound above a true distance, on any lattice
+    radii = provers[0].radii
+    assert fig_verdicts == [[PROVEN_SAFE, PROVEN_INTERSECT, PROVEN_INTERSECT]] * N_SHIFTS
+    # a witness for every placement not proven safe on every lattice (found once)
+    n_safe = n_intersect = n_mixed = 0
+    for i, pl in enumerate(placements):
+        safe = bounds[:, i] > radii
+        if safe.all():
+            n_safe += 1
+            continue
+        w, _ = provers[0].witness(*pl)
+        if w is None:
+            n_mixed += bool(safe.any())  # proven safe on some lattices, undecided on others
+            continue
+        # the witness is a true feasible pair at axis distance <= radii: no lattice may
+        # prove the placement safe, and every bound stays below the witness's distance
+        assert not safe.any(), (pl, bounds[:, i], w)
+        assert (bounds[:, i] <= w["axis_distance_mm"] * MM + 1e-12).all()
+        n_intersect += 1
+    assert n_safe > 0 and n_intersect > 0  # both proven verdicts occur (the test can fail)
+    # (in the JUnit XML: proven safe / proven intersect on every lattice, and safe on some
+    # lattices but undecided on others; the rest are undecided on every lattice)
+    record_property("lattice_verdicts", {"safe": n_safe, "intersect": n_intersect,
+                                         "safe_or_undecided": n_mixed})  # fmt: skip
 
 
 def _placement_json(capsys, *argv: str) -> tuple[int, dict]:
