@@ -186,6 +186,22 @@ def _kernel_mark_cells(ijk, rot, tr, delta, org, mask, grow, axis):
     return lost.sum()
 
 
+@njit(cache=True, inline="always")
+def _squares_meet(d0, d2, R, k, a, b):
+    """The x and z face tests of :func:`_boxes_meet` (same formulas) for a motion R[k] that
+    keeps the y axis: do the open squares (x-z sections) of the moved cell (half side a)
+    centred at -d and of the voxel (half side b) at 0 meet?"""
+    if abs(d0) >= b + a * (abs(R[k, 0, 0]) + abs(R[k, 0, 1]) + abs(R[k, 0, 2])):
+        return False
+    if abs(d2) >= b + a * (abs(R[k, 2, 0]) + abs(R[k, 2, 1]) + abs(R[k, 2, 2])):
+        return False
+    for j in (0, 2):
+        s = d0 * R[k, 0, j] + d2 * R[k, 2, j]
+        if abs(s) >= b * (abs(R[k, 0, j]) + abs(R[k, 1, j]) + abs(R[k, 2, j])) + a:
+            return False
+    return True
+
+
 @njit(cache=True, parallel=True)
 def _kernel_mark_columns(cols, ptr, runs, rot, tr, delta, org, mask, grow, axis):
     """:func:`_kernel_mark_cells` for motions that keep the y axis (R e_y = e_y, one t_y):
@@ -212,26 +228,35 @@ def _kernel_mark_columns(cols, ptr, runs, rot, tr, delta, org, mask, grow, axis)
             e2 = a * (abs(rot[k, 2, 0]) + abs(rot[k, 2, 2]))
             i0 = np.int64(math.floor(c0 - e0 - 0.5))
             i1 = np.int64(math.ceil(c0 + e0 + 0.5))
-            j0 = np.int64(math.floor(c1 - a - 0.5))
-            j1 = np.int64(math.ceil(c1 + a + 0.5))
             m0 = np.int64(math.floor(c2 - e2 - 0.5))
             m1 = np.int64(math.ceil(c2 + e2 + 0.5))
+            # the cells and voxels are prisms along y: they meet iff their y ranges and
+            # their x-z squares do (the face tests of _boxes_meet; its cross-product axes
+            # only repeat them, so this is never smaller); the voxels meeting the cell's y
+            # range are j in [j0, j1] (the y test of _boxes_meet)
+            j0 = np.int64(math.floor(c1 - a - 0.5))
+            j1 = np.int64(math.ceil(c1 + a + 0.5))
+            while j0 <= j1 and abs(j0 - c1) >= b + a:
+                j0 += 1
+            while j1 >= j0 and abs(j1 - c1) >= b + a:
+                j1 -= 1
+            if j0 > j1:
+                continue
             for i in range(i0, i1 + 1):
                 u = i - org[0]
                 for m in range(m0, m1 + 1):
                     w = m - org[2]
-                    for j in range(j0, j1 + 1):
-                        if not _boxes_meet(i - c0, j - c1, m - c2, rot, k, a, b):
-                            continue
-                        for r in range(ptr[n], ptr[n + 1]):
-                            v0 = runs[r, 0] + j - org[1]
-                            v1 = runs[r, 1] + j - org[1]
-                            if (0 <= u < mask.shape[0] and 0 <= w < mask.shape[2] and v0 >= 0
-                                    and v1 < mask.shape[1]):  # fmt: skip
-                                for v in range(v0, v1 + 1):
-                                    mask[u, v, w] = True
-                            else:
-                                lost[n] += v1 - v0 + 1
+                    if not _squares_meet(i - c0, m - c2, rot, k, a, b):
+                        continue
+                    for r in range(ptr[n], ptr[n + 1]):
+                        v0 = runs[r, 0] + j0 - org[1]
+                        v1 = runs[r, 1] + j1 - org[1]
+                        if (0 <= u < mask.shape[0] and 0 <= w < mask.shape[2] and v0 >= 0
+                                and v1 < mask.shape[1]):  # fmt: skip
+                            for v in range(v0, v1 + 1):
+                                mask[u, v, w] = True
+                        else:
+                            lost[n] += v1 - v0 + 1
     return lost.sum()
 
 
