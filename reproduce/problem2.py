@@ -97,12 +97,50 @@ class Problem2Section(RunState):
             rr = sw_checker.check(c.x_s, c.y_s, c.lam)
             swept_cases.append({"expect": expect, "verdict": rr.verdict,
                                 "distance_mm": rr.distance / MM})  # fmt: skip
+        lattice = self._lattice_sensitivity(ws, ser, tri)
         self.r["problem2"] = {
+            "lattice": lattice,
             "cases": cases, "index_s": index_s, "threshold_mm": checker.threshold / MM,
             "phi_deg": sc.pose.phi / DEG, "reps": reps, "swept": swept_cases,
             "tripod_voxels": tri.count, "serial_voxels": ser.count,
         }  # fmt: skip
         self.v["problem2"] = (checker, tri)
+
+    def _lattice_sensitivity(self, ws, ser, tri) -> dict:
+        """Condition (56) on tripod areas recomputed on frame-1 lattices shifted by random
+        fractions of δ (the first unshifted; the serial area and the frame-0 lattice kept),
+        beside the certified verdict (:mod:`coverings.placement_proof`, lattice-free): the
+        verdicts per placement and, for Fig. 13c, how many shared voxels decide it."""
+        from coverings.placement import PlacementChecker
+        from coverings.placement_proof import PlacementProver
+        from coverings.workspace import certified_tripod_area
+        from kinematics.tripod import frame1_transform
+
+        sc = self.scene
+        tp = sc.tripod
+        rot, t = frame1_transform(sc.pose.phi, tp.base_offset_x, tp.base_offset_y)
+        rng = np.random.default_rng(16)
+        poses = [(e, p.config) for e, p in self._named(_P2_EXPECT) if p is not None]
+        verdicts: dict[str, list[str]] = {e: [] for e, _ in poses}
+        offsets = []
+        for k in range(self.settings.lattice_shifts):
+            off = np.zeros(3) if k == 0 else rng.random(3) * sc.covering.delta
+            area = certified_tripod_area(sc, ws.paving, offset=off)
+            chk = PlacementChecker(sc, area.transformed(rot, t + rot @ off, frame="frame0"), ser)
+            for e, c in poses:
+                verdicts[e].append(chk.check(c.x_s, c.y_s, c.lam).verdict)
+            offsets.append((off / MM).round(3).tolist())
+        prover = PlacementProver(sc, ws.area_inner | ws.area_boundary, ser, phi=sc.pose.phi)
+        checker = PlacementChecker(sc, tri, ser)
+        out: dict[str, Any] = {"offsets_mm": offsets, "cases": {}}
+        for e, c in poses:
+            shared = (checker.serial_voxels(c.x_s, c.y_s, c.lam) & tri).count
+            v = verdicts[e]
+            out["cases"][e] = {
+                "verdicts": v, "counts": {x: v.count(x) for x in _P2_EXPECT},
+                "shared_voxels": shared, "certified": prover.prove(c.x_s, c.y_s, c.lam).verdict,
+            }  # fmt: skip
+        return out
 
     def _rows_problem2(self) -> list[Row]:
         p2 = self.r["problem2"]
@@ -126,6 +164,24 @@ class Problem2Section(RunState):
                 rid, f"Problem 2: {c['name']} (x_s = {c['x_mm']:g}, y_s = {c['y_mm']:g} mm, "
                 f"λ = {c['lambda_deg']:g}°)", _P2_PAPER[c["expect"]], ours, [],
                 "agrees" if c["agrees"] else "differs", note, dict(c),
+            ))  # fmt: skip
+        lat = p2.get("lattice", {}).get("cases", {})
+        if "intersect" in lat:
+            c = lat["intersect"]
+            n = len(c["verdicts"])
+            cnt = ", ".join(f"{c['counts'][x]} {x}" for x in _P2_EXPECT)
+            rows.append(Row(
+                "9l", "Problem 2, Fig. 13c under shifted lattices (extra)", _P2_PAPER["intersect"],
+                f"(56) decided by {c['shared_voxels']} shared voxel(s); on {n} tripod lattices "
+                f"(shifted by random fractions of δ): {cnt}; certified: {c['certified']}",
+                [], "agrees" if c["counts"]["intersect"] == n else "partly agrees",
+                "Condition (56) on voxel sets depends on where the lattice falls (the tripod "
+                "area recomputed on each shifted frame-1 lattice, the serial area kept); the "
+                "certified verdict (placement --criterion certified) does not. All three "
+                "placements: " + "; ".join(
+                    f"{e}: {'/'.join(v['verdicts'])} (certified {v['certified']})"
+                    for e, v in lat.items()) + ".",
+                {"cases": lat, "offsets_mm": p2["lattice"]["offsets_mm"]},
             ))  # fmt: skip
         sw = p2["swept"]
         if sw:

@@ -52,6 +52,7 @@ class Settings:
     speed_configs: int = 1_000_000
     speed_reps: int = 5
     placement_reps: int = 20
+    lattice_shifts: int = 8  # tripod lattices of the Fig. 13 lattice check (the first unshifted)
     diag_delta: float = 20 * MM  # δ of the diagnostic scans (onset angle, link diameter)
     onset_angles_deg: tuple[float, ...] = tuple(range(95, 155, 5))
     diameters_mm: tuple[float, ...] = (30, 40, 50, 60, 70, 80, 90)
@@ -61,7 +62,7 @@ class Settings:
     @classmethod
     def for_mode(cls, quick: bool) -> Settings:
         if quick:
-            return cls(quick=True, delta=20 * MM, speed_reps=2, placement_reps=3,
+            return cls(quick=True, delta=20 * MM, speed_reps=2, placement_reps=3, lattice_shifts=3,
                        onset_angles_deg=(95, 110, 130, 150), diameters_mm=(30, 50, 70),
                        scatter_points=8000)  # fmt: skip
         return cls(quick=False, delta=5 * MM)

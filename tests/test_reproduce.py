@@ -265,3 +265,21 @@ def test_pictures(run, key):
     assert len(colours) > 50, "picture looks blank"
     # something other than white covers a fair part of the picture
     assert (img.min(axis=2) < 0.9).mean() > 0.02
+
+
+def test_problem2_lattice_row(run):
+    """Row 9l: condition (56) for Fig. 13c on shifted tripod lattices (the first unshifted, so
+    its verdict is row 9c's), the shared voxels that decide it, the certified verdict."""
+    _, _, report, data = run
+    rows = {r["id"]: r for r in data["rows"]}
+    v = rows["9l"]["values"]
+    offsets = v["offsets_mm"]
+    assert len(offsets) >= 2 and offsets[0] == [0.0, 0.0, 0.0]
+    assert all(0 <= x < 20 for off in offsets for x in off)  # fractions of δ (≤ 20 mm)
+    c = v["cases"]["intersect"]
+    assert sum(c["counts"].values()) == len(c["verdicts"]) == len(offsets)
+    assert c["verdicts"][0] == re.search(r"→ (\w+)", table(report)["9c"][3])[1]
+    assert (c["shared_voxels"] > 0) == (c["verdicts"][0] == "intersect")
+    assert all(x["certified"] in ("proven_safe", "proven_intersect", "undecided")
+               for x in v["cases"].values())  # fmt: skip
+    assert f"{c['shared_voxels']} shared voxel(s)" in table(report)["9l"][3]
