@@ -156,7 +156,7 @@ def test_columns_give_the_cell_by_cell_result(seed, k, grown):
     tr[:, 1] = tr[0, 1] if seed % 2 else 0.0
     kw = {}
     if grown:
-        kw = {"grow": rng.uniform(0, 0.02, k),
-              "axis": (np.array([rng.normal(scale=0.05), 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))}  # fmt: skip
+        axis = (np.array([rng.normal(scale=0.05), 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+        kw = {"grow": rng.uniform(0, 0.02, k), "axis": axis}
     fast = sweep_cells_outer(vox, rot, tr, **kw)
     assert fast == sweep_cells_outer(vox, rot, tr, by_columns=False, **kw)
