@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -239,7 +240,8 @@ def main() -> None:
         f"  φ sweep of the certified possible area: continuous {ti:.2f} s ({ni} voxels), "
         f"sampled at {math.degrees(scene.covering.phi_step):g}° {tsm:.2f} s ({ns} voxels); "
         f"certified area + continuous sweep {t_c + ti:.2f} s, ratio to the sampled pair "
-        f"{(t_c + ti) / (t_s + tsm):.2f}"
+        f"{(t_c + ti) / (t_s + tsm):.2f} (load average {os.getloadavg()[0]:.1f} on "
+        f"{os.cpu_count()} cores)"
     )
     if args.no_codac:
         return
