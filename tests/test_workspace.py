@@ -224,3 +224,17 @@ def test_angle_limit_increases_workspace_slightly():
     v90 = w90.figures()["workspace_certain_m3"]
     v95 = w95.figures()["workspace_certain_m3"]
     assert v90 < v95 < 1.1 * v90
+
+
+@pytest.mark.parametrize("n", [0, 1, 50, 5000])
+def test_first_per_key_keeps_the_first_row_of_each_key(n):
+    """coverings.workspace._first_per_key against a dictionary of first occurrences."""
+    from coverings.workspace import _first_per_key
+
+    rng = np.random.default_rng(n)
+    keys = rng.integers(-40, 40, size=(n, 3)) * np.array([1, 3, 1000])
+    pts = rng.random((n, 3))
+    first: dict[tuple, int] = {}
+    for i, k in enumerate(map(tuple, keys)):
+        first.setdefault(k, i)
+    assert np.array_equal(_first_per_key(pts, keys), pts[sorted(first.values())])
