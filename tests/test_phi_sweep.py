@@ -36,6 +36,23 @@ def lp_meets(ijk_cell, ijk_vox, rot, tr, delta, tol):
     return res.status == 0
 
 
+def deepest_common_point_margin(ijk_cell, ijk_vox, rot, tr, delta):
+    """How deep [m] the LP's deepest common point x (x in the cell, R x + t in the voxel)
+    lies inside both, recomputed from x in floating point: > 0 means a point of both
+    interiors exists. (The LP's own feasibility tolerance, ~1e-7, cannot decide slivers
+    thinner than that; a margin recomputed from the point can.)"""
+    lo_c, hi_c = (ijk_cell - 0.5) * delta, (ijk_cell + 0.5) * delta
+    lo_v, hi_v = (ijk_vox - 0.5) * delta, (ijk_vox + 0.5) * delta
+    one = np.ones((3, 1))
+    a_ub = np.vstack([np.hstack([np.eye(3), one]), np.hstack([-np.eye(3), one]),
+                      np.hstack([rot, one]), np.hstack([-rot, one])])  # fmt: skip
+    b_ub = np.concatenate([hi_c, -lo_c, hi_v - tr, tr - lo_v])
+    res = linprog([0, 0, 0, -1], A_ub=a_ub, b_ub=b_ub, bounds=[(None, None)] * 3 + [(None, 1)])
+    x = res.x[:3]
+    y = rot @ x + tr
+    return float(np.min(np.concatenate([x - lo_c, hi_c - x, y - lo_v, hi_v - y])))
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.integers(0, 10_000), st.integers(1, 4))
 def test_sweep_points_is_the_union_of_moved_points(seed, k):
@@ -64,7 +81,9 @@ def test_sweep_cells_outer_is_exact(seed, k):
     for v, isin in zip(span, inside, strict=True):
         pairs = [(c, r, t) for c in ijk for r, t in zip(rot, tr, strict=True)]
         if not isin:  # no cell's interior may reach a missing voxel's interior ...
-            assert not any(lp_meets(c, v, r, t, DELTA, -1e-9) for c, r, t in pairs), v
+            for c, r, t in pairs:
+                if lp_meets(c, v, r, t, DELTA, -1e-9):  # LP says yes: check its point
+                    assert deepest_common_point_margin(c, v, r, t, DELTA) <= 0.0, (v, c)
         else:  # ... and every result voxel meets a moved cell
             assert any(lp_meets(c, v, r, t, DELTA, 1e-9) for c, r, t in pairs), v
     # the moved sample points of every cell are inside
