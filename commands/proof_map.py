@@ -15,7 +15,7 @@ from coverings.placement_proof_map import (
     render_proof_map_png,
     save_proof_map,
 )
-from kinematics.params import DEG, Scene
+from kinematics.params import Scene
 
 from .subcommands import TqdmProgress
 
@@ -35,7 +35,7 @@ def run_proof_map(scene: Scene, layers: dict, xs: np.ndarray, ys: np.ndarray,
         bar.close()
     outdir.mkdir(parents=True, exist_ok=True)
     npz = outdir / f"placement_proof_map_{scene.name}.npz"
-    save_proof_map(npz, scene, m, prover.radii, phi_deg=scene.pose.phi / DEG, refined=refine)
+    save_proof_map(npz, scene, m, prover.radii, refined=refine)
     data = load_proof_map(npz, scene)
     n = int(data["verdict"].size)
     c = m["counts"]

@@ -318,6 +318,9 @@ def _placement(sub: argparse._SubParsersAction) -> None:
         if criterion == "certified" and args.map and args.swept:
             raise ConfigError("--map --criterion certified: at the scene pose's tilt only "
                               "(not --swept)")  # fmt: skip
+        if args.refine and args.swept:
+            raise ConfigError("--refine: at one tilt only (the covering's boxes at the pose's "
+                              "φ), not --swept")  # fmt: skip
         tri, ser = placement_areas(scene, layers, swept=args.swept, which=which)
         checker = PlacementChecker(scene, tri, ser, diagonal=args.diagonal)
         out: dict = {"scene": scene.name, "tripod_area": "swept" if args.swept else

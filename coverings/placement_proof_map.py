@@ -32,7 +32,7 @@ from numba import njit, prange
 
 from kinematics.interference import link_segments
 from kinematics.model import N_LINKS
-from kinematics.params import MM, Scene
+from kinematics.params import DEG, MM, Scene
 from kinematics.serial import serial_frame_pose
 
 from .npz_file import CoveringFileError, read_verified, write_verified
@@ -131,6 +131,13 @@ class ProofMap:
         if prover.phi is None:
             raise ValueError("the proven map is at one tilt (frame-1 area); not swept")
         self.prover = prover
+        if not (len(prover.tripod_q) and len(prover.serial_q)):  # no witness can be found
+            none = np.zeros(0, dtype=np.int64)
+            self.tpts, self.spts = np.zeros((0, 3)), np.zeros((0, 3))
+            self.t_cfg, self.t_link, self.s_cfg, self.s_link = none, none, none, none
+            self.g_org = np.zeros(3, dtype=np.int64)
+            self.grid = np.full((1, 1, 1), -1, dtype=np.int64)
+            return
         sc = prover.scene
         t = np.linspace(0.0, 1.0, _POINTS_PER_LINK)
         # tripod link points in frame 1 (the tables are feasible configurations)
@@ -344,6 +351,7 @@ def save_proof_map(path, scene: Scene, m: dict, radii: float, **meta) -> None:
         "params_hash": _params_hash(scene),
         "delta": scene.covering.delta,
         "radii_sum": radii,
+        "phi": scene.pose.phi,  # [rad]: the map holds at this tilt only
         "criterion": "certified",
         "verdict_codes": dict(CODES),
         "counts": m["counts"],
@@ -361,7 +369,7 @@ def load_proof_map(path, scene: Scene | None = None) -> dict:
         what="proven placement map file", remedy=_RECOMPUTE,
     )  # fmt: skip
     x, y, lam, lb, ver = (data[k] for k in _ARRAYS)
-    radii = meta.get("radii_sum")
+    radii, phi = meta.get("radii_sum"), meta.get("phi")
     why = None
     if any(v.dtype != np.float64 for v in (x, y, lam, lb)) or ver.dtype != np.int8:
         why = "array dtypes"
@@ -372,6 +380,8 @@ def load_proof_map(path, scene: Scene | None = None) -> dict:
         why = "verdict codes"
     elif not isinstance(radii, (int, float)) or isinstance(radii, bool):
         why = f"radii_sum {radii!r}"
+    elif not isinstance(phi, (int, float)) or isinstance(phi, bool) or not math.isfinite(phi):
+        why = f"phi {phi!r}"
     elif not (lb[ver == CODES[PROVEN_SAFE]] > radii).all():
         why = "a proven_safe cell whose lower bound does not exceed the radii sum"
     if why is not None:
@@ -379,6 +389,13 @@ def load_proof_map(path, scene: Scene | None = None) -> dict:
     if scene is not None and meta.get("params_hash") != _params_hash(scene):
         raise CoveringFileError(f"{path}: stale — computed from other tripod/serial/covering "
                                 f"parameters than scene {scene.name!r}; {_RECOMPUTE}")  # fmt: skip
+    assert isinstance(phi, (int, float))  # checked above
+    if scene is not None and abs(phi - scene.pose.phi) > 1e-12:
+        raise CoveringFileError(
+            f"{path}: stale — proven at tilt φ = {phi / DEG:.6g} deg, scene {scene.name!r} has"
+            f" φ = {scene.pose.phi / DEG:.6g} deg (a proven map holds at its tilt only);"
+            f" {_RECOMPUTE}"
+        )
     return {"x": x, "y": y, "lam": lam, "lower_bound": lb, "verdict": ver, "meta": meta}
 
 

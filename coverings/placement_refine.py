@@ -260,8 +260,9 @@ class BoxRefiner:
                     np.minimum.at(ex, it, d - SLACK)
                 else:
                     ex = np.full(len(small), math.inf)
-                # none in reach: beyond the radii sum (+ SLACK); the exact bound otherwise
-                ex = np.where(cnt > 0, ex, radii + SLACK)
+                # squares out of reach are beyond the radii sum + 2 SLACK, so the bound is
+                # the exact one capped there (none in reach: the cap)
+                ex = np.minimum(ex, radii + SLACK)
                 lb[small] = np.maximum(lb[small], ex)
             open_ = lb <= radii
             n_open = int(open_.sum())
@@ -365,13 +366,14 @@ def _tiny(lo, hi, idx, scale, delta) -> bool:
 
 
 def _segment_to_squares(p, q, cs, tree, rot, delta, radii, sq_r) -> float:
-    """Exact distance [m] from the segment p-q to the squares within the radii sum (inf
-    if none is within it), less SLACK."""
+    """Certified lower bound [m] of the distance from the segment p-q to the squares: the
+    exact distance to those within reach less SLACK, capped at radii + SLACK (the squares
+    out of reach are farther than radii + 2 SLACK)."""
     mid = 0.5 * (p + q)
-    reach = 0.5 * float(np.linalg.norm(q - p)) + radii + sq_r
+    reach = 0.5 * float(np.linalg.norm(q - p)) + radii + sq_r + 2 * SLACK
     idx = np.asarray(tree.query_ball_point(mid, reach), dtype=np.int64)
     if not len(idx):
-        return math.inf
+        return radii + SLACK
     n = len(idx)
     d = segment_square_distances(np.tile(p, (n, 1)), np.tile(q, (n, 1)), cs[idx], rot, delta)
-    return float(d.min()) - SLACK
+    return min(float(d.min()) - SLACK, radii + SLACK)

@@ -201,7 +201,7 @@ class RunStats:
     tasks: int = 0
     resubmitted: int = 0
     task_seconds: list[float] = field(default_factory=list)  # each task's time in its worker
-    cpu_seconds: float = 0.0  # the tasks' CPU time (their threads) [s]
+    cpu_seconds: float = 0.0  # the tasks' CPU time [s] (see sweep.tasks.run_batch)
     build_seconds: float = 0.0  # of which building coverings / checkers [s]
     point_seconds: float = 0.0  # sum of the points' own times [s]
     wall_seconds: float = 0.0  # from the first submission to the last result [s]
@@ -274,7 +274,10 @@ def evaluate_points(
         todo = rest[group]
         t = est[group][0] / max(est[group][1], 1)
         while todo and in_flight[group] < 2 * ex.n_workers:
-            size = batch_sizes(t, len(todo), ex.n_workers)[0]
+            if est[group][1]:
+                size = batch_sizes(t, len(todo), ex.n_workers)[0]
+            else:  # no point without an error timed yet (errors are fast): an even share
+                size = math.ceil(len(todo) / (2 * ex.n_workers))
             log.debug("task of %d points (%.2f ms per point)", size, 1e3 * t)
             new = submit(group, todo[:size])
             todo = todo[size:]
@@ -322,7 +325,7 @@ def evaluate_points(
         on_rows(rows)
         if group in rest:
             in_flight[group] -= 1
-            ok = [r["seconds"] for r in rows if r["error"] is None] or [r["seconds"] for r in rows]
+            ok = [r["seconds"] for r in rows if r["error"] is None]
             est[group][0] += sum(ok)
             est[group][1] += len(ok)
             top_up(group)

@@ -408,13 +408,15 @@ def run_batch(
     spec: SweepSpec, points: list[Point], shared: dict[str, dict], numba_threads: int | None = 1
 ) -> dict[str, Any]:
     """One task: {"rows": the result rows of ``points`` (in order), "seconds": the task's
-    time in the worker, "cpu_seconds": its CPU time (this thread), "build_seconds": of the
+    time in the worker, "cpu_seconds": its CPU time (this thread's with one Numba thread, else
+    the process's: Numba's threads count), "build_seconds": of the
     time, building coverings and checkers}.
     ``shared`` maps resource keys (:func:`resource_keys`) to coverings built once for the
     whole sweep; others are built here. ``numba_threads``: threads of Numba's parallel
     kernels in this task (1 under a cluster of one single-threaded worker per core; None:
     leave as is)."""
-    t0, c0 = time.perf_counter(), time.thread_time()
+    clock = time.thread_time if numba_threads == 1 else time.process_time
+    t0, c0 = time.perf_counter(), clock()
     if numba_threads is not None:
         import numba
 
@@ -425,7 +427,7 @@ def run_batch(
     return {
         "rows": rows,
         "seconds": time.perf_counter() - t0,
-        "cpu_seconds": time.thread_time() - c0,
+        "cpu_seconds": clock() - c0,
         "build_seconds": ev.build_seconds,
     }
 

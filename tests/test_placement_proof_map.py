@@ -182,6 +182,9 @@ def test_map_npz_round_trip_and_tamper_refused(scene, prover, small_map, tmp_pat
                 scene, name="other", serial=dataclasses.replace(scene.serial, link_diameter=0.05)
             ),
         )
+    with pytest.raises(CoveringFileError, match="stale .* tilt"):  # the map holds at its φ only
+        tilted = dataclasses.replace(scene.pose, phi=scene.pose.phi + 0.3)
+        load_proof_map(path, dataclasses.replace(scene, pose=tilted))
     # a consistent file whose safe cell has a bound at the radii is refused as damaged
     forged = dict(small_map)
     lb = small_map["lower_bound"].copy()
@@ -217,6 +220,7 @@ def test_cli_proven_map_exit_codes(capsys, tmp_path):
     assert rc == 0 and sum(res["map"][k] for k in ("safe", "possible", "intersect")) == 6
     assert _run(capsys, "--refine", "--criterion", "paper")[0] == 2
     assert _run(capsys, "--map", "--criterion", "certified", "--swept", "--out", out)[0] == 2
+    assert _run(capsys, "--refine", "--swept")[0] == 2
     assert _run(capsys, "--map", "--criterion", "certified", "--out", out,
                 "--x-range-mm", "0", "100", "0")[0] == 2  # fmt: skip
 
@@ -251,3 +255,24 @@ def test_fast_single_verdicts_equal_the_prover(scene, prover):
             _check_witness(scene, fast, pl)
     assert [pm.prove(*FIG13[k]).verdict for k in "abc"] == [
         PROVEN_SAFE, PROVEN_INTERSECT, PROVEN_INTERSECT]  # fmt: skip
+
+
+def test_segment_to_squares_bound_never_exceeds_the_true_distance():
+    # the squares out of reach are only known to lie beyond the radii sum: the bound is
+    # capped there, never the (larger) distance to the nearest square within reach
+    from scipy.spatial import cKDTree
+
+    from coverings.placement_refine import _segment_to_squares, segment_square_distances
+
+    rng = np.random.default_rng(5)
+    delta, radii = 0.005, 0.030
+    rot = np.eye(3)
+    for _ in range(200):
+        cs = rng.uniform(-0.1, 0.1, size=(40, 3))
+        p, q = rng.uniform(-0.1, 0.1, size=(2, 3))
+        tree = cKDTree(cs)
+        got = _segment_to_squares(p, q, cs, tree, rot, delta, radii, math.sqrt(2) / 2 * delta)
+        n = len(cs)
+        true = segment_square_distances(np.tile(p, (n, 1)), np.tile(q, (n, 1)), cs, rot, delta)
+        assert got <= true.min()
+        assert got <= radii + 1e-9
