@@ -11,7 +11,7 @@ code that made them:
   layers' *possible* sets (tripod frame 1 and the serial arm's plane).
 
 ``MULTIROBOT_AREA_SAMPLES`` sets the number of feasible configurations of the area tests
-(default 10⁵; the README's figure was measured with 10⁶).
+(default 10⁶, the issue's count; ≈ 60 s for the three area tests on 2 cores).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from kinematics.tripod import legs_and_jacobian, tripod_points
 LINKS = ((0, 3), (1, 4), (2, 5), (3, 4), (4, 5), (5, 3), (6, 7), (0, 1), (1, 2), (2, 0))
 TOOL = ((7, 7),)
 N_VOXELS = 2000
-N_AREA = int(os.environ.get("MULTIROBOT_AREA_SAMPLES", "100000"))
+N_AREA = int(os.environ.get("MULTIROBOT_AREA_SAMPLES", "1000000"))
 POINTS_PER_LINK = 20  # the two ends and 18 random points
 MARGIN = 1e-9
 

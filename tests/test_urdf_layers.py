@@ -158,8 +158,8 @@ def test_bad_input_names_the_field(planar, kw, field):
 
 
 def test_ur5_possible_and_certain():
-    """The shipped UR5 (tripod_ur5 ranges) at a coarse δ and a small budget: 10^5 random
-    configurations all inside possible; witnesses re-checked."""
+    """The shipped UR5 (tripod_ur5 ranges) at a coarse δ and a small budget: 10^6 random
+    configurations all inside possible (20 points per link axis); witnesses re-checked."""
     pytest.importorskip("yourdfpy")
     from kinematics.params import ConfigError
     from kinematics.scene_file import load_cell
@@ -172,7 +172,7 @@ def test_ur5_possible_and_certain():
     assert isinstance(ur5, UrdfChain)
     lay = urdf_layers(ur5, 0.05, budget=200_000, n_random=20_000, n_area_configs=5_000)
     assert lay.tool == "tool0"
-    _check_possible(ur5, lay, 100_000, 40)
+    _check_possible(ur5, lay, 1_000_000, 40)
     _check_certain(ur5, lay, 2000)
 
 
