@@ -42,7 +42,14 @@ from .cell_motion import CellBounds, cell_bounds
 from .certificate import certify
 from .params import DEG, MM, RANGE_TOL, ConfigError
 from .scene_file import CellFile
-from .trajectory import INTERPOLATIONS, TIME_KEY, Labels, Trajectory, _csv_rows_slowly
+from .trajectory import (
+    INTERPOLATIONS,
+    TIME_KEY,
+    Labels,
+    Trajectory,
+    _csv_rows_slowly,
+    csv_lines,
+)
 from .trajectory_check import LimitInterval, TrajectoryReport, _limit_intervals, report
 
 if sys.version_info >= (3, 11):
@@ -207,20 +214,7 @@ def cell_trajectory_from_dict(data: dict, cf: CellFile, *, source: str = "<dict>
 
 def cell_trajectory_from_csv(text: str, cf: CellFile, *, source: str = "<csv>") -> Trajectory:
     """Validated trajectory from CSV text (see the module docstring)."""
-    meta: dict[str, str] = {}
-    lines: list[str] = []
-    numbers: list[int] = []
-    for n, line in enumerate(text.splitlines(), start=1):
-        s = line.strip()
-        if not s:
-            continue
-        if s.startswith("#"):
-            key, eq, value = s.lstrip("#").partition("=")
-            if eq and key.strip() in ("interpolation", "base_pose", "name", "schema_version"):
-                meta[key.strip()] = value.strip()
-            continue
-        lines.append(line)
-        numbers.append(n)
+    meta, lines, numbers = csv_lines(text)
     if not lines:
         raise ConfigError(f"{source}: no header line (t_s,<robot>.<joint>_<deg|mm>,...)")
     header = [h.strip() for h in next(csv.reader([lines[0]]))]

@@ -386,12 +386,10 @@ def trajectory_from_dict(
     return Trajectory(times, q, interp, str(name), given)
 
 
-def trajectory_from_csv(
-    text: str, scene: Scene, *, source: str = "<csv>", range_check: bool = True
-) -> Trajectory:
-    """Validated trajectory from CSV text: a header (``t_s`` and pose keys), one row per
-    waypoint; ``#`` lines are comments, ``# interpolation = pchip``, ``# base_pose = NAME``
-    and ``# name = ...`` set options."""
+def csv_lines(text: str) -> tuple[dict[str, str], list[str], list[int]]:
+    """A trajectory CSV's options (``# interpolation = ...``, ``# base_pose = ...``,
+    ``# name = ...``, ``# schema_version = ...``), its data lines (header first) and their
+    line numbers; blank lines and other ``#`` lines are skipped."""
     meta: dict[str, str] = {}
     lines: list[str] = []
     numbers: list[int] = []
@@ -406,6 +404,16 @@ def trajectory_from_csv(
             continue
         lines.append(line)
         numbers.append(n)
+    return meta, lines, numbers
+
+
+def trajectory_from_csv(
+    text: str, scene: Scene, *, source: str = "<csv>", range_check: bool = True
+) -> Trajectory:
+    """Validated trajectory from CSV text: a header (``t_s`` and pose keys), one row per
+    waypoint; ``#`` lines are comments, ``# interpolation = pchip``, ``# base_pose = NAME``
+    and ``# name = ...`` set options."""
+    meta, lines, numbers = csv_lines(text)
     if not lines:
         raise ConfigError(f"{source}: no header line (t_s,z_mm,...)")
     header = [h.strip() for h in next(csv.reader([lines[0]]))]
