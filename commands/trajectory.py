@@ -11,8 +11,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections.abc import Iterator
 
-from kinematics.params import MM
+from kinematics.params import MM, ConfigError
 from viewer.trajectory_text import report_lines
 
 from .cli import integer, number
@@ -135,6 +136,27 @@ def run_check(args) -> int:
     return _print_report(args, scene.name, rep)
 
 
+def key_values(items, which: str, keys: dict) -> Iterator[tuple[str, float]]:
+    """(key, finite value) of ``--WHICH KEY=VALUE[,KEY=VALUE]`` items, KEY in ``keys`` (a
+    dict key -> (column, factor, unit)); anything else raises ConfigError naming it."""
+    for item in ",".join(items or []).split(","):
+        if not item.strip():
+            continue
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        if not eq or key not in keys:
+            raise ConfigError(
+                f"--{which}: {item.strip()!r}: expected KEY=VALUE with KEY one of {list(keys)}"
+            )
+        try:
+            v = float(value)
+        except ValueError:
+            raise ConfigError(f"--{which}: {key} = {value.strip()!r} is not a number") from None
+        if not math.isfinite(v):
+            raise ConfigError(f"--{which}: {key} = {v} {keys[key][2]}: must be a finite number")
+        yield key, v
+
+
 def parse_pose(
     scene, base_name: str | None, items: list[str] | None, which: str, range_check: bool = True
 ):
@@ -151,22 +173,8 @@ def parse_pose(
         except KeyError as exc:
             raise ConfigError(f"--{which}-pose: {exc.args[0]}") from None
     q = base.as_array()
-    for item in ",".join(items or []).split(","):
-        if not item.strip():
-            continue
-        key, eq, value = item.partition("=")
-        key = key.strip()
-        if not eq or key not in COLUMNS:
-            raise ConfigError(
-                f"--{which}: {item.strip()!r}: expected KEY=VALUE with KEY one of {list(COLUMNS)}"
-            )
-        try:
-            v = float(value)
-        except ValueError:
-            raise ConfigError(f"--{which}: {key} = {value.strip()!r} is not a number") from None
+    for key, v in key_values(items, which, COLUMNS):
         j, unit, u = COLUMNS[key]
-        if not math.isfinite(v):
-            raise ConfigError(f"--{which}: {key} = {v} {u}: must be a finite number")
         q[j] = v * unit
     try:
         cfg = Configuration.from_array(q)
@@ -227,22 +235,8 @@ def parse_cell_pose(cf, base_name: str | None, items: list[str] | None, which: s
         except ConfigError as exc:
             raise ConfigError(f"--{which}-pose: {exc}") from None
     keys = joint_keys(cf)
-    for item in ",".join(items or []).split(","):
-        if not item.strip():
-            continue
-        key, eq, value = item.partition("=")
-        key = key.strip()
-        if not eq or key not in keys:
-            raise ConfigError(
-                f"--{which}: {item.strip()!r}: expected KEY=VALUE with KEY one of {list(keys)}"
-            )
-        try:
-            v = float(value)
-        except ValueError:
-            raise ConfigError(f"--{which}: {key} = {value.strip()!r} is not a number") from None
+    for key, v in key_values(items, which, keys):
         k, f, u = keys[key]
-        if not math.isfinite(v):
-            raise ConfigError(f"--{which}: {key} = {v} {u}: must be a finite number")
         j = cf.cell.joints[k]
         if not j.lower - 1e-9 <= v * f <= j.upper + 1e-9:
             raise ConfigError(
