@@ -515,6 +515,19 @@ def load_map(path, scene: Scene | None = None) -> dict:
 def render_map_png(path, data: dict, *, tripod_footprint=None) -> None:
     """A picture a designer can read: one panel per λ, safe / possible / intersect colours
     with a legend, axes in mm. Needs matplotlib (``pip install .[plots]``)."""
+    meta = data["meta"]
+    possible = f"collision possible (Δ ≤ {meta['threshold'] / MM:.1f} mm)"
+    render_verdict_png(
+        path, data, ("technological areas intersect", possible, "safe"),
+        f"Serial-arm placements, scene {meta['scene']!r} (δ = {meta['delta'] / MM:g} mm)",
+        tripod_footprint=tripod_footprint,
+    )  # fmt: skip
+
+
+def render_verdict_png(path, data: dict, labels: tuple[str, str, str], title: str, *,
+                       tripod_footprint=None) -> None:  # fmt: skip
+    """One panel per λ of the verdict codes 0 / 1 / 2 (red / amber / green, ``labels`` in
+    that order) over x_s, y_s [mm], a legend and ``title``. Needs matplotlib."""
     try:
         import matplotlib
 
@@ -529,7 +542,8 @@ def render_map_png(path, data: dict, *, tripod_footprint=None) -> None:
     cols = min(n, 4)
     rows = int(math.ceil(n / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.9 * rows + 0.6), squeeze=False)
-    cmap = ListedColormap(["#d62728", "#ffbf00", "#2ca02c"])
+    colours = ("#d62728", "#ffbf00", "#2ca02c")
+    cmap = ListedColormap(list(colours))
     dx = (xs[1] - xs[0]) if len(xs) > 1 else 1.0
     dy = (ys[1] - ys[0]) if len(ys) > 1 else 1.0
     ext = (xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2)
@@ -546,16 +560,11 @@ def render_map_png(path, data: dict, *, tripod_footprint=None) -> None:
         ax.set_xlabel("x_s [mm]", fontsize=8)
         ax.set_ylabel("y_s [mm]", fontsize=8)
         ax.tick_params(labelsize=7)
-    meta = data["meta"]
-    possible = f"collision possible (Δ ≤ {meta['threshold'] / MM:.1f} mm)"
     fig.legend(
-        handles=[Patch(color="#2ca02c", label="safe"),
-                 Patch(color="#ffbf00", label=possible),
-                 Patch(color="#d62728", label="technological areas intersect")],
+        handles=[Patch(color=c, label=lab) for c, lab in reversed(list(zip(colours, labels)))],
         loc="lower center", ncol=3, fontsize=8, frameon=False,
     )  # fmt: skip
-    fig.suptitle(f"Serial-arm placements, scene {meta['scene']!r} (δ = {meta['delta'] / MM:g} mm)",
-                 fontsize=10)  # fmt: skip
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0.06, 1, 0.96))
     fig.savefig(path, dpi=110)
     plt.close(fig)

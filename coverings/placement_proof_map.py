@@ -402,44 +402,13 @@ def load_proof_map(path, scene: Scene | None = None) -> dict:
 def render_proof_map_png(path, data: dict) -> None:
     """One panel per λ: proven_safe green, undecided amber, proven_intersect red, legend
     with the counts; axes in mm. Needs matplotlib (``pip install .[plots]``)."""
-    try:
-        import matplotlib
+    from .placement import render_verdict_png
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        from matplotlib.colors import ListedColormap
-        from matplotlib.patches import Patch
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise RuntimeError("PNG maps need matplotlib: pip install -e '.[plots]'") from exc
-    xs, ys, lams, ver = data["x"] / MM, data["y"] / MM, data["lam"], data["verdict"]
-    n = len(lams)
-    cols = min(n, 4)
-    rows = int(math.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.9 * rows + 0.6), squeeze=False)
-    cmap = ListedColormap(["#d62728", "#ffbf00", "#2ca02c"])
-    dx = (xs[1] - xs[0]) if len(xs) > 1 else 1.0
-    dy = (ys[1] - ys[0]) if len(ys) > 1 else 1.0
-    ext = (xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2)
-    for a, ax in enumerate(axes.flat):
-        if a >= n:
-            ax.axis("off")
-            continue
-        ax.imshow(ver[a].T, origin="lower", extent=ext, cmap=cmap, vmin=0, vmax=2,
-                  interpolation="nearest")  # fmt: skip
-        ax.set_title(f"λ = {math.degrees(lams[a]):.0f}°", fontsize=9)
-        ax.set_xlabel("x_s [mm]", fontsize=8)
-        ax.set_ylabel("y_s [mm]", fontsize=8)
-        ax.tick_params(labelsize=7)
+    ver, meta = data["verdict"], data["meta"]
     cnt = {v: int((ver == c).sum()) for v, c in CODES.items()}
-    fig.legend(
-        handles=[Patch(color="#2ca02c", label=f"proven safe ({cnt[PROVEN_SAFE]})"),
-                 Patch(color="#ffbf00", label=f"undecided ({cnt[UNDECIDED]})"),
-                 Patch(color="#d62728", label=f"proven intersect ({cnt[PROVEN_INTERSECT]})")],
-        loc="lower center", ncol=3, fontsize=8, frameon=False,
+    order = (PROVEN_INTERSECT, UNDECIDED, PROVEN_SAFE)  # codes 0, 1, 2
+    i, u, p = (f"{v.replace('_', ' ')} ({cnt[v]})" for v in order)
+    render_verdict_png(
+        path, data, (i, u, p),
+        f"Certified placements, scene {meta['scene']!r} (δ = {meta['delta'] / MM:g} mm)",
     )  # fmt: skip
-    meta = data["meta"]
-    fig.suptitle(f"Certified placements, scene {meta['scene']!r} (δ = {meta['delta'] / MM:g} mm)",
-                 fontsize=10)  # fmt: skip
-    fig.tight_layout(rect=(0, 0.06, 1, 0.96))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
