@@ -28,7 +28,6 @@ cell (:mod:`kinematics.trajectory`); the paper scene's own files (schema 1, keys
 from __future__ import annotations
 
 import csv
-import io
 import math
 import sys
 import time
@@ -47,15 +46,16 @@ from .trajectory import (
     TIME_KEY,
     Labels,
     Trajectory,
-    _csv_rows_slowly,
     csv_lines,
+    csv_table,
+    read_trajectory_file,
 )
 from .trajectory_check import LimitInterval, TrajectoryReport, _limit_intervals, report
 
 if sys.version_info >= (3, 11):
-    import tomllib
+    pass
 else:  # pragma: no cover
-    import tomli as tomllib
+    pass
 
 SCHEMA_VERSION = 2
 
@@ -238,13 +238,7 @@ def cell_trajectory_from_csv(text: str, cf: CellFile, *, source: str = "<csv>") 
     labels = Labels(source.replace("{", "{{").replace("}", "}}") + " line {}", numbers[1:])
     if len(body) < 2:
         raise ConfigError(f"{source}: need at least 2 waypoint rows, got {len(body)}")
-    try:
-        with np.errstate(all="ignore"):
-            table = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2)
-        if table.shape[1] != len(header):
-            raise ValueError
-    except ValueError:
-        table = _csv_rows_slowly(body, labels, header)
+    table = csv_table(body, labels, header)
     times = table[:, header.index(TIME_KEY)]
     q = np.tile(base, (len(body), 1))
     for c_i, c in enumerate(header):
@@ -259,20 +253,9 @@ def cell_trajectory_from_csv(text: str, cf: CellFile, *, source: str = "<csv>") 
 def load_cell_trajectory(path: str | Path, cf: CellFile) -> Trajectory:
     """Read and validate a trajectory file (.toml or .csv) of the cell ``cf``."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"trajectory file not found: {path}") from None
-    except OSError as exc:
-        raise ConfigError(f"trajectory file {path}: {exc}") from None
-    if path.suffix.lower() == ".csv":
-        return cell_trajectory_from_csv(text, cf, source=str(path))
-    if path.suffix.lower() != ".toml":
-        raise ConfigError(f"{path}: unknown trajectory format (expected .toml or .csv)")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    data = read_trajectory_file(path)
+    if isinstance(data, str):
+        return cell_trajectory_from_csv(data, cf, source=str(path))
     return cell_trajectory_from_dict(data, cf, source=str(path))
 
 

@@ -435,13 +435,7 @@ def trajectory_from_csv(
                                      numbers[1:])  # fmt: skip
     if len(body) < 2:
         raise ConfigError(f"{source}: need at least 2 waypoint rows, got {len(body)}")
-    try:
-        with np.errstate(all="ignore"):
-            table = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2)
-        if table.shape[1] != len(header):
-            raise ValueError
-    except ValueError:
-        table = _csv_rows_slowly(body, labels, header)
+    table = csv_table(body, labels, header)
     times = table[:, header.index(TIME_KEY)]
     q = np.tile(base, (len(body), 1))
     for c_i, c in enumerate(header):
@@ -451,6 +445,38 @@ def trajectory_from_csv(
     given = tuple(Q_FIELDS[COLUMNS[c][0]] for c in header if c != TIME_KEY)
     validate_waypoints(scene, times, q, labels, given, range_check=range_check)
     return Trajectory(times, q, interp, meta.get("name", Path(source).stem), given)
+
+
+def csv_table(body: list[str], labels: Labels, header: list[str]) -> np.ndarray:
+    """The waypoint rows (n, len(header)) of a trajectory CSV: one fast parse, and where it
+    fails the row-by-row one that names the line and column of the first bad field."""
+    try:
+        with np.errstate(all="ignore"):
+            table = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2)
+        if table.shape[1] != len(header):
+            raise ValueError
+    except ValueError:
+        table = _csv_rows_slowly(body, labels, header)
+    return table
+
+
+def read_trajectory_file(path: Path) -> str | dict:
+    """A trajectory file's CSV text (.csv) or parsed TOML table (.toml); ConfigError when
+    missing, unreadable, of another suffix or not valid TOML."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"trajectory file not found: {path}") from None
+    except OSError as exc:
+        raise ConfigError(f"trajectory file {path}: {exc}") from None
+    if path.suffix.lower() == ".csv":
+        return text
+    if path.suffix.lower() != ".toml":
+        raise ConfigError(f"{path}: unknown trajectory format (expected .toml or .csv)")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
 
 
 def _csv_rows_slowly(body, labels, header) -> np.ndarray:
@@ -472,20 +498,9 @@ def load_trajectory(path: str | Path, scene: Scene, *, range_check: bool = True)
     """Read and validate a trajectory file (.toml or .csv) against ``scene``'s ranges
     (:meth:`Scene.pose_ranges`; ``range_check=False`` skips them, not the other checks)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"trajectory file not found: {path}") from None
-    except OSError as exc:
-        raise ConfigError(f"trajectory file {path}: {exc}") from None
-    if path.suffix.lower() == ".csv":
-        return trajectory_from_csv(text, scene, source=str(path), range_check=range_check)
-    if path.suffix.lower() != ".toml":
-        raise ConfigError(f"{path}: unknown trajectory format (expected .toml or .csv)")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    data = read_trajectory_file(path)
+    if isinstance(data, str):
+        return trajectory_from_csv(data, scene, source=str(path), range_check=range_check)
     return trajectory_from_dict(data, scene, source=str(path), range_check=range_check)
 
 
