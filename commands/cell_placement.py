@@ -21,6 +21,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--urdf-delta-mm", type=number("mm", 1.0, 200.0), default=20.0,
                    help="δ [mm] of URDF robots' layers (default 20; cached as urdf-covering "
                    "writes them)")  # fmt: skip
+    p.add_argument("--area-delta-mm", type=number("mm", 1.0, 200.0), default=20.0,
+                   help="δ [mm] of a tripod's (other than the paper's) or planar arm's area "
+                   "computed for the placement (default 20; cached by parameter hash)")  # fmt: skip
     p.add_argument("--urdf-budget", type=integer(1, 10**9), default=DEFAULT_URDF_BUDGET,
                    help=f"joint boxes of a URDF robot's paving when no cache matches (default "
                    f"{DEFAULT_URDF_BUDGET}; `urdf-covering` defaults to more)")  # fmt: skip
@@ -55,7 +58,8 @@ def run_cell(args, cf) -> int:
             if i not in areas:
                 t0 = time.perf_counter()
                 areas[i] = robot_area(cf.cell, i, delta=args.urdf_delta_mm * MM,
-                                      budget=args.urdf_budget, cache=cache)  # fmt: skip
+                                      budget=args.urdf_budget, cache=cache,
+                                      area_delta=args.area_delta_mm * MM)  # fmt: skip
                 out.setdefault("areas", {})[cf.cell.robots[i].name] = {
                     "source": areas[i].source,  # type: ignore[attr-defined]
                     "voxels": areas[i].area.count,  # type: ignore[attr-defined]

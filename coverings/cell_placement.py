@@ -1,9 +1,13 @@
 """Placement (problem 2) between any two robots of any cell, at their scene mounts.
 
 Each robot brings its *possible* technological area — a guaranteed outer set of every point of
-every link capsule axis over its feasible configurations, voxels in its base frame (URDF arms:
-:mod:`coverings.urdf_layers`; the paper's tripod: its φ-swept certified area in frame 0) — and
-a sampler of feasible configurations. For robots A and B at mounts (R_A, t_A), (R_B, t_B):
+every link capsule axis over its feasible configurations, voxels in its base frame — and a
+sampler of feasible configurations. URDF arms: :mod:`coverings.urdf_layers` (cached);
+tripods: the φ-swept certified area in frame 0 (``tripod_area_swept``: every φ of the
+tripod's range, since φ is one of its joints), the shipped paper layer for the paper's
+parameters, else computed for the robot's own parameters and ranges (:func:`tripod_area`);
+planar arms: the certified plane area swept over the platform's x, y, λ ranges
+(:func:`planar_area`). Computed areas are cached by the hash of their parameters. For robots A and B at mounts (R_A, t_A), (R_B, t_B):
 
 * **proven_safe**: a certified lower bound L of the distance between the two areas moved into
   the cell frame exceeds the largest radii sum r_a + r_b of a checked pair between them. L is
@@ -369,32 +373,85 @@ def urdf_area_from(cell: Cell, index: int, area: VoxelSet, source: str) -> Robot
     return RobotArea(chain.name, index, area, sample, feasible, lo, hi, source)
 
 
-def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None) -> RobotArea:
-    """The tripod's φ-swept certified area (frame 0 = its base frame) from the paper's layers;
-    the tripod's parameters must equal the paper scene's (the layers' hash)."""
+#: δ [m] of a tripod's or planar arm's area computed for a placement (no shipped layer fits)
+DEFAULT_AREA_DELTA = 0.02
+#: Version of :func:`planar_swept_area` (part of its cache key: a code change invalidates it)
+PLANAR_AREA_VERSION = 1
+
+
+def _cached_area(key: str, path: Path | None, compute: Callable[[], VoxelSet],
+                 write: bool, delta: float) -> tuple[VoxelSet, str]:  # fmt: skip
+    """(area, source): from this process's memo, else ``path`` when its recorded hash is
+    ``key``, else computed (timed) and written to ``path``."""
+    from .npz_file import CoveringFileError
+
+    if key in _MEMO:
+        return _MEMO[key], "computed earlier in this run"
+    if path is not None:
+        try:
+            vox, meta = VoxelSet.load(path, return_metadata=True)  # type: ignore[misc]
+            if meta.get("hash") == key:
+                _MEMO[key] = vox
+                return vox, str(path)
+            log.info("%s: stale (hash differs); recomputing", path)
+        except CoveringFileError as exc:
+            log.info("%s", exc)
+    t0 = time.perf_counter()
+    area = compute()
+    source = f"computed in {time.perf_counter() - t0:.1f} s (δ = {delta * 1e3:g} mm)"
+    if path is not None and write:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        area.save(path, hash=key)
+        source += f", written to {path}"
+    _MEMO[key] = area
+    return area, source
+
+
+def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None, *,
+                delta: float | None = None, cache: Path | None = None,
+                write: bool = True) -> RobotArea:  # fmt: skip
+    """The tripod's φ-swept certified area (frame 0 = its base frame, every φ of its range):
+    the paper's shipped ``tripod_area_swept`` layer (δ 5 mm) when the tripod's parameters
+    equal the paper scene's and that layer is current; else the same layer computed for the
+    robot's own parameters and joint ranges (:func:`coverings.layers.compute_layers` on a
+    scene holding this tripod, δ = ``delta`` or :data:`DEFAULT_AREA_DELTA`), cached in
+    ``cache`` by the hash of the tripod and covering parameters."""
     from kinematics.config import load_scene
     from kinematics.interference import check_batch
     from kinematics.model import CellModel
     from kinematics.robots.tripod import TripodRobot
 
-    from .store import layer_path, load_layers
+    from .store import layer_hash, layer_path, load_layers
     from .tripod_constraints import TripodConstraints, point_feasible
 
     robot = cell.robots[index]
     if not isinstance(robot, TripodRobot):
         raise ConfigError(f"robots[{robot.name}]: not a tripod")
     paper = load_scene()
-    if robot.params != paper.tripod or robot.turntable != paper.turntable:
-        raise ConfigError(f"robots[{robot.name}]: the tripod's area is only stored for the "
-                          "paper's tripod parameters (assets/coverings/paper); this tripod "
-                          "differs — not supported yet")  # fmt: skip
-    layers, problems = load_layers(paper, layers_dir, names=["tripod_area_swept"])
-    if "tripod_area_swept" in problems:
-        raise ConfigError(f"tripod area: {problems['tripod_area_swept']} — run "
-                          "`multirobot covering` on the paper scene")  # fmt: skip
-    area = layers["tripod_area_swept"].possible
     tp = robot.params
-    scene = replace(paper, tripod=tp, turntable=robot.turntable)
+    same = robot.params == paper.tripod and robot.turntable == paper.turntable
+    area = None
+    if same:
+        layers, problems = load_layers(paper, layers_dir, names=["tripod_area_swept"])
+        if "tripod_area_swept" in problems:
+            log.info("paper's tripod area not usable (%s); computing it",
+                     problems["tripod_area_swept"])  # fmt: skip
+        else:
+            area = layers["tripod_area_swept"].possible
+            src = str(layer_path(paper, "tripod_area_swept", layers_dir))
+    d = DEFAULT_AREA_DELTA if delta is None else delta
+    scene = replace(paper, name=robot.name, tripod=tp, turntable=robot.turntable,
+                    covering=replace(paper.covering, delta=d))  # fmt: skip
+    if area is None:
+        from .layers import compute_layers
+
+        key = "tripod-" + layer_hash(scene, "tripod_area_swept")
+        path = None if cache is None else Path(cache) / f"{robot.name}_tripod_area_swept.npz"
+        area, src = _cached_area(
+            key, path,
+            lambda: compute_layers(scene, ["tripod_area_swept"])["tripod_area_swept"].possible,
+            write, d,
+        )  # fmt: skip
     model = CellModel.from_scene(scene, pairs="tripod")
     cons = TripodConstraints(tp, det_sign=tp.det_sign)
     lo = np.array([j.lower for j in robot.joints])
@@ -422,13 +479,114 @@ def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None) -> Robot
                 break
         return np.concatenate(rows)[:n]
 
-    src = str(layer_path(paper, "tripod_area_swept", layers_dir))
     return RobotArea(robot.name, index, area, sample, feasible, lo, hi, src)
 
 
-def robot_area(cell: Cell, index: int, *, delta: float, budget: int,
-               cache: Path | None) -> RobotArea:  # fmt: skip
-    """The :class:`RobotArea` of robot ``index`` by its kind."""
+def _or_shifts(mask: np.ndarray, axis: int, lo: int, hi: int) -> np.ndarray:
+    """out[j] = OR of mask[j − s] over s ∈ [0, hi − lo] (out is longer by hi − lo along
+    ``axis``; its index j stands for the input's index j + lo: a dilation by [lo, hi])."""
+    n = mask.shape[axis]
+    L = hi - lo
+    cs = np.cumsum(mask, axis=axis, dtype=np.int64)
+    cs = np.concatenate([np.zeros_like(np.take(cs, [0], axis=axis)), cs], axis=axis)
+    j = np.arange(n + L)
+    a, b = np.clip(j - L, 0, n), np.clip(j + 1, 0, n)
+    return (np.take(cs, b, axis=axis) - np.take(cs, a, axis=axis)) > 0
+
+
+def planar_swept_area(plane: VoxelSet, robot, delta: float) -> VoxelSet:
+    """The planar arm's area in its base frame (frame 0) over its whole joint box: the plane
+    area ``plane`` (frame "serial", points at y = 0) turned by every arm angle of the λ range
+    and moved by every platform position (x, y) of the placement ranges, at height
+    ``base_height``; voxels of side ``delta`` [m]. An outer set: the angle range is cut into
+    sub-intervals of width w; a point of a plane cell (centre c, side δ_s) turned by any angle
+    of a sub-interval lies within g = (|c_x| + δ_s/2)·2 sin(w/4) + δ_s/√2 of the centre turned
+    by the middle angle; those centres are marked in their voxels and dilated by a ball of
+    radius g + √3·δ (a centre's voxel centre is within √3δ/2 of it, a voxel holding a point
+    within √3δ/2 of the point); the translations are index dilations by
+    [⌊t_lo/δ⌋, ⌊t_hi/δ⌋ + 1] along x, y and z (z: [h, h])."""
+    from scipy.ndimage import binary_dilation
+
+    from kinematics.serial import arm_angle
+
+    p, pl = robot.params, robot.placement
+    if plane.is_empty:
+        return VoxelSet.empty(delta)
+    ends = sorted(arm_angle(v, p.plane_offset, p.lambda_sign) for v in pl.lam_range)
+    a0, a1 = float(ends[0]), float(ends[1])
+    c = plane.to_indices().astype(np.float64) * plane.delta
+    px, pz, ds = c[:, 0], c[:, 2], plane.delta
+    rho = float(np.abs(px).max()) + ds / 2
+    w_max = 4.0 * math.asin(min(1.0, delta / (4.0 * max(rho, delta))))
+    k = max(1, math.ceil((a1 - a0) / w_max)) if a1 > a0 else 1
+    w = (a1 - a0) / k
+    mids = a0 + w * (np.arange(k) + 0.5)
+    g = rho * 2.0 * math.sin(w / 4.0) + ds / math.sqrt(2.0)
+    rad = g + math.sqrt(3.0) * delta * (1 + 1e-9)
+    r_vox = math.ceil(rad / delta)
+    pts = np.concatenate([np.c_[px * math.cos(m), px * math.sin(m), pz] for m in mids])
+    ijk = np.unique(np.floor(pts / delta + 0.5).astype(np.int64), axis=0)
+    org = ijk.min(0) - r_vox
+    shape = ijk.max(0) + r_vox - org + 1
+    grid = np.zeros(tuple(shape), dtype=bool)
+    grid[tuple((ijk - org).T)] = True
+    o = np.arange(-r_vox, r_vox + 1)
+    ball = (o[:, None, None] ** 2 + o[None, :, None] ** 2 + o[None, None, :] ** 2) * delta**2
+    grid = binary_dilation(grid, structure=ball <= rad**2)
+    for axis, (t0, t1) in enumerate((pl.x_range, pl.y_range, (p.base_height,) * 2)):
+        lo, hi = math.floor(t0 / delta), math.floor(t1 / delta) + 1
+        grid = _or_shifts(grid, axis, lo, hi)
+        org[axis] += lo
+    return VoxelSet.from_indices(np.argwhere(grid) + org, delta)
+
+
+def planar_area(cell: Cell, index: int, *, delta: float | None = None,
+                cache: Path | None = None, write: bool = True) -> RobotArea:  # fmt: skip
+    """The planar arm's possible area in its base frame over its whole joint box (θ1..3 and
+    the platform's x, y, λ): its certified plane area
+    (:func:`coverings.serial_workspace.serial_workspace`, possible set, δ = ``delta`` or
+    :data:`DEFAULT_AREA_DELTA`) swept by :func:`planar_swept_area`; cached in ``cache`` by
+    the hash of the arm, placement ranges and δ. Feasible set: the joint box."""
+    from kinematics.config import load_scene
+    from kinematics.robots.planar_arm import PlanarArmRobot
+
+    from .serial_workspace import serial_workspace
+
+    robot = cell.robots[index]
+    if not isinstance(robot, PlanarArmRobot):
+        raise ConfigError(f"robots[{robot.name}]: not a planar arm")
+    d = DEFAULT_AREA_DELTA if delta is None else delta
+    paper = load_scene()
+    scene = replace(paper, name=robot.name, serial=robot.params,
+                    placement_ranges=robot.placement,
+                    covering=replace(paper.covering, delta=d))  # fmt: skip
+    key = (f"planar-v{PLANAR_AREA_VERSION}-"
+           + scene.geometry_hash("serial", "placement_ranges", "covering"))  # fmt: skip
+
+    def compute() -> VoxelSet:
+        sw = serial_workspace(scene)
+        return planar_swept_area(sw.area_inner | sw.area_boundary, robot, d)
+
+    path = None if cache is None else Path(cache) / f"{robot.name}_planar_area.npz"
+    area, src = _cached_area(key, path, compute, write, d)
+    lo = np.array([j.lower for j in robot.joints])
+    hi = np.array([j.upper for j in robot.joints])
+
+    def sample(rng, n):
+        return lo + (hi - lo) * rng.random((n, len(lo)))
+
+    def feasible(q):
+        q = np.asarray(q, float)
+        return ((q >= lo) & (q <= hi)).all(1)
+
+    return RobotArea(robot.name, index, area, sample, feasible, lo, hi, src)
+
+
+def robot_area(cell: Cell, index: int, *, delta: float, budget: int, cache: Path | None,
+               area_delta: float | None = None) -> RobotArea:  # fmt: skip
+    """The :class:`RobotArea` of robot ``index`` by its kind (``delta``, ``budget``: URDF
+    layers; ``area_delta``: a tripod's or planar arm's computed area)."""
+    from kinematics.robots.planar_arm import PlanarArmRobot
     from kinematics.robots.tripod import TripodRobot
     from kinematics.robots.urdf_chain import UrdfChain
 
@@ -436,9 +594,11 @@ def robot_area(cell: Cell, index: int, *, delta: float, budget: int,
     if isinstance(r, UrdfChain):
         return urdf_area(cell, index, delta=delta, budget=budget, cache=cache)
     if isinstance(r, TripodRobot):
-        return tripod_area(cell, index)
-    raise ConfigError(f"robots[{r.name}]: no technological area for this robot kind outside "
-                      "the paper's cell (supported: urdf, tripod)")  # fmt: skip
+        return tripod_area(cell, index, delta=area_delta, cache=cache)
+    if isinstance(r, PlanarArmRobot):
+        return planar_area(cell, index, delta=area_delta, cache=cache)
+    raise ConfigError(f"robots[{r.name}]: no technological area for this robot kind "
+                      "(supported: urdf, tripod, planar_arm)")  # fmt: skip
 
 
 def robot_pairs(cell: Cell, names: list[str] | None) -> list[tuple[int, int]]:

@@ -4,6 +4,7 @@ and the verdicts on tripod_ur5 / two_pandas against an independent sampler."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -319,3 +320,144 @@ def test_cli_any_cell(tmp_path):
         r = _cli(f"{SCENES}/tripod_ur5.toml", *extra, "--layers", str(tmp_path))
         assert r.returncode == 2, (extra, r.stderr)
         assert extra[0] in r.stderr
+
+
+# ----------------------------------------------------- tripods and planar arms of any params
+
+AREA_DELTA = 0.04  # coarse: each computed area takes ~1 s once compiled
+
+
+def _scaled_tripod(name="tripod"):
+    from kinematics.params import TripodParams
+    from kinematics.robots.tripod import TripodRobot
+
+    return TripodRobot(name, TripodParams(base_radius=0.48, leg_max=0.65))
+
+
+def _narrow_arm(name="arm"):
+    from kinematics.params import DEG, PlacementRanges, SerialParams
+    from kinematics.robots.planar_arm import PlanarArmRobot
+
+    ranges = PlacementRanges((-0.05, 0.1), (-0.08, 0.02), (-30 * DEG, 40 * DEG))
+    return PlanarArmRobot(name, SerialParams(), ranges)
+
+
+@pytest.fixture(scope="module")
+def tripod_arm():
+    """A non-paper tripod and a planar arm with narrow platform ranges, 3 m apart, and their
+    computed areas (RobotArea keeps the robot's index, not its mount: reusable when moved)."""
+    from coverings.cell_placement import planar_area
+
+    cell = Cell((_scaled_tripod(), _narrow_arm()),
+                (mount_pose([0, 0, 0], [0, 0, 0]), mount_pose([3.0, 0, 0], [0, 0, 0.5])))  # fmt: skip
+    return cell, [tripod_area(cell, 0, delta=AREA_DELTA), planar_area(cell, 1, delta=AREA_DELTA)]
+
+
+def _points_in_area(robot, area: VoxelSet, q) -> np.ndarray:
+    """(N·L·11,) bool: points along every link axis of ``robot`` at ``q`` lie in ``area``."""
+    seg = robot.link_segments(q)
+    t = np.linspace(0, 1, 11)[:, None]
+    pts = (seg[:, :, None, 0] * (1 - t) + seg[:, :, None, 1] * t).reshape(-1, 3)
+    return area.contains_indices(np.floor(pts / area.delta + 0.5).astype(np.int64))
+
+
+def test_computed_areas_hold_every_sampled_configuration(tripod_arm):
+    """Independent sampler: random feasible configurations (drawn here) of the scaled tripod
+    (φ over its whole range) and of the planar arm (θ and platform x, y, λ over their ranges,
+    joint-box corners included) put every link axis point inside the computed areas."""
+    cell, (ta, pa) = tripod_arm
+    rng = np.random.default_rng(5)
+    q = _random_feasible(cell, rng, 20_000)
+    qt, qp = cell.split(q)
+    assert _points_in_area(cell.robots[0], ta.area, qt).all()
+    lo, hi = pa.lo, pa.hi
+    corners = np.array(list(itertools.product(*zip(lo, hi))))
+    assert _points_in_area(cell.robots[1], pa.area, np.r_[qp, corners]).all()
+    assert "computed" in ta.source or "earlier" in ta.source
+
+
+def test_planar_swept_area_is_not_loose_beyond_its_dilation(tripod_arm):
+    """Every area voxel lies within the sweep's margins of a sampled link point: the sweep
+    is a bounded outer set, not an arbitrary slab."""
+    from scipy.spatial import cKDTree
+
+    cell, (_, pa) = tripod_arm
+    rng = np.random.default_rng(8)
+    q = pa.sample(rng, 40_000)
+    seg = cell.robots[1].link_segments(q)
+    t = np.linspace(0, 1, 21)[:, None]
+    pts = (seg[:, :, None, 0] * (1 - t) + seg[:, :, None, 1] * t).reshape(-1, 3)
+    d, _ = cKDTree(pts).query(pa.area.to_indices() * pa.area.delta, k=1)
+    # plane area's own margin (~δ) + ball (g + √3δ ≈ 2.7δ) + translation step (δ) + sampling
+    assert d.max() < 8 * AREA_DELTA
+
+
+def test_scaled_tripod_and_planar_arm_verdicts(tripod_arm):
+    cell, areas = tripod_arm
+    # 3 m apart: proven safe, and 10⁵ random feasible pairs never touch
+    cp = CellPlacement(cell, areas[0], areas[1], n_table=5000)
+    proof = cp.prove()
+    assert proof.verdict == PROVEN_SAFE and proof.lower_bound > proof.radii
+    _sampler_safe(cell, 0, 1)
+    # the arm's base joint inside the tripod, between its legs: they meet
+    near = _moved(cell, 1, [0.0, 0.0, 0.6])
+    cp = CellPlacement(near, areas[0], areas[1], n_table=5000)
+    proof = cp.prove()
+    assert proof.verdict == PROVEN_INTERSECT
+    _check_witness(near, cp, proof)
+
+
+def test_scaled_tripod_next_to_ur5(cells, tripod_arm):
+    from kinematics.robots.tripod import TripodRobot
+
+    cell, areas = cells["tripod_ur5"]
+    assert isinstance(cell.robots[0], TripodRobot)
+    robots = (_scaled_tripod(), cell.robots[1])
+    scaled = Cell(robots, cell.mounts, cell.obstacles, cell.allowed_pairs)
+    ta = tripod_area(scaled, 0, delta=AREA_DELTA)  # the fixture's, from this process's memo
+    assert ta.source == "computed earlier in this run"
+    ua = urdf_area_from(scaled, 1, areas[1], "test")
+    proof = CellPlacement(scaled, ta, ua, n_table=5000).prove()
+    assert proof.verdict == PROVEN_INTERSECT
+    far = _moved(scaled, 1, [8.0, 0.0, -0.3], (0, 0, np.pi))
+    cp = CellPlacement(far, ta, ua, n_table=5000)
+    proof = cp.prove()
+    assert proof.verdict == PROVEN_SAFE
+    _sampler_safe(far, 0, 1)
+
+
+def test_computed_area_cache(tmp_path, tripod_arm):
+    """Written once with its parameter hash, read back (same voxels) by a new process'
+    call; other parameters do not take the cached file."""
+    from coverings import cell_placement as cpm
+
+    cell, (_, pa) = tripod_arm
+    cpm._MEMO.clear()
+    a = cpm.planar_area(cell, 1, delta=AREA_DELTA, cache=tmp_path)
+    assert "computed" in a.source and (tmp_path / "arm_planar_area.npz").exists()
+    cpm._MEMO.clear()
+    b = cpm.planar_area(cell, 1, delta=AREA_DELTA, cache=tmp_path)
+    assert b.source == str(tmp_path / "arm_planar_area.npz")
+    assert b.area == a.area == pa.area
+    cpm._MEMO.clear()
+    c = cpm.planar_area(cell, 1, delta=0.05, cache=tmp_path)  # other δ: stale, recomputed
+    assert "computed" in c.source and c.area.delta == 0.05
+
+
+def test_cli_scaled_tripod(tmp_path):
+    text = open(f"{SCENES}/tripod_ur5.toml").read()
+    assert "base_radius_mm = 400" in text
+    scene = tmp_path / "scaled.toml"
+    scene.write_text(text.replace("base_radius_mm = 400", "base_radius_mm = 480")
+                     .replace('name = "tripod_ur5"', 'name = "scaled"'))  # fmt: skip
+    args = (str(scene), "--json", "--urdf-delta-mm", "100", "--urdf-budget", "2000",
+            "--area-delta-mm", "40", "--layers", str(tmp_path))  # fmt: skip
+    r = _cli(*args, cwd=".")
+    assert r.returncode == 1, r.stderr
+    out = json.loads(r.stdout)
+    assert out["robot_pairs"][0]["verdict"] == PROVEN_INTERSECT
+    assert out["areas"]["tripod"]["source"].startswith("computed in")
+    assert out["areas"]["tripod"]["delta_mm"] == pytest.approx(40)
+    r = _cli(*args, cwd=".")
+    out = json.loads(r.stdout)
+    assert out["areas"]["tripod"]["source"].endswith("tripod_tripod_area_swept.npz")
