@@ -7,7 +7,8 @@ tripods: the φ-swept certified area in frame 0 (``tripod_area_swept``: every φ
 tripod's range, since φ is one of its joints), the shipped paper layer for the paper's
 parameters, else computed for the robot's own parameters and ranges (:func:`tripod_area`);
 planar arms: the certified plane area swept over the platform's x, y, λ ranges
-(:func:`planar_area`). Computed areas are cached by the hash of their parameters. For robots A and B at mounts (R_A, t_A), (R_B, t_B):
+(:func:`planar_area`). Computed areas are cached by the hash of their parameters. For
+robots A and B at mounts (R_A, t_A), (R_B, t_B):
 
 * **proven_safe**: a certified lower bound L of the distance between the two areas moved into
   the cell frame exceeds the largest radii sum r_a + r_b of a checked pair between them. L is

@@ -348,8 +348,8 @@ def tripod_arm():
     computed areas (RobotArea keeps the robot's index, not its mount: reusable when moved)."""
     from coverings.cell_placement import planar_area
 
-    cell = Cell((_scaled_tripod(), _narrow_arm()),
-                (mount_pose([0, 0, 0], [0, 0, 0]), mount_pose([3.0, 0, 0], [0, 0, 0.5])))  # fmt: skip
+    mounts = (mount_pose([0, 0, 0], [0, 0, 0]), mount_pose([3.0, 0, 0], [0, 0, 0.5]))
+    cell = Cell((_scaled_tripod(), _narrow_arm()), mounts)
     return cell, [tripod_area(cell, 0, delta=AREA_DELTA), planar_area(cell, 1, delta=AREA_DELTA)]
 
 
