@@ -416,13 +416,14 @@ def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None, *,
     equal the paper scene's and that layer is current; else the same layer computed for the
     robot's own parameters and joint ranges (:func:`coverings.layers.compute_layers` on a
     scene holding this tripod, δ = ``delta`` or :data:`DEFAULT_AREA_DELTA`), cached in
-    ``cache`` by the hash of the tripod and covering parameters."""
+    ``cache`` by the hash of the tripod and covering parameters and the covering algorithm's
+    version."""
     from kinematics.config import load_scene
     from kinematics.interference import check_batch
     from kinematics.model import CellModel
     from kinematics.robots.tripod import TripodRobot
 
-    from .store import layer_hash, layer_path, load_layers
+    from .store import ALGORITHM_VERSION, layer_hash, layer_path, load_layers
     from .tripod_constraints import TripodConstraints, point_feasible
 
     robot = cell.robots[index]
@@ -446,7 +447,7 @@ def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None, *,
     if area is None:
         from .layers import compute_layers
 
-        key = "tripod-" + layer_hash(scene, "tripod_area_swept")
+        key = f"tripod-a{ALGORITHM_VERSION}-" + layer_hash(scene, "tripod_area_swept")
         path = None if cache is None else Path(cache) / f"{robot.name}_tripod_area_swept.npz"
         area, src = _cached_area(
             key, path,
@@ -547,11 +548,13 @@ def planar_area(cell: Cell, index: int, *, delta: float | None = None,
     the platform's x, y, λ): its certified plane area
     (:func:`coverings.serial_workspace.serial_workspace`, possible set, δ = ``delta`` or
     :data:`DEFAULT_AREA_DELTA`) swept by :func:`planar_swept_area`; cached in ``cache`` by
-    the hash of the arm, placement ranges and δ. Feasible set: the joint box."""
+    the hash of the arm, placement ranges, δ and both algorithms' versions. Feasible set: the
+    joint box."""
     from kinematics.config import load_scene
     from kinematics.robots.planar_arm import PlanarArmRobot
 
     from .serial_workspace import serial_workspace
+    from .store import ALGORITHM_VERSION
 
     robot = cell.robots[index]
     if not isinstance(robot, PlanarArmRobot):
@@ -561,7 +564,7 @@ def planar_area(cell: Cell, index: int, *, delta: float | None = None,
     scene = replace(paper, name=robot.name, serial=robot.params,
                     placement_ranges=robot.placement,
                     covering=replace(paper.covering, delta=d))  # fmt: skip
-    key = (f"planar-v{PLANAR_AREA_VERSION}-"
+    key = (f"planar-v{PLANAR_AREA_VERSION}-a{ALGORITHM_VERSION}-"
            + scene.geometry_hash("serial", "placement_ranges", "covering"))  # fmt: skip
 
     def compute() -> VoxelSet:
