@@ -95,6 +95,34 @@ def _in_set(vox: VoxelSet, pts: np.ndarray) -> np.ndarray:
     return vox.contains_indices(ijk)
 
 
+def turntable_lower_bound(tripod, mount_t, area: VoxelSet, mount_o) -> float:
+    """Certified lower bound [m] of the distance between the tripod's turntable at every
+    tilt φ (any angle) and the voxels of ``area`` (another robot's, at ``mount_o``).
+
+    The tilt turns frame 1 about the line x = −x0, z = 0 (along y), which stays put, so
+    the plate at every φ lies in the solid cylinder about that line whose radius is the
+    plate's farthest corner and whose length is its y extent; a voxel cube is then at least
+    the distance of its centre to the cylinder less its half diagonal away."""
+    from kinematics.robots.tripod import frame1_poses
+
+    p = tripod.params
+    lo, hi = (np.array(v) for v in tripod.turntable.box_frame1())
+    x0 = p.base_offset_x
+    corners = np.array(list(itertools.product(*zip(lo, hi))))
+    rho = float(np.hypot(corners[:, 0] + x0, corners[:, 2]).max())
+    pose = frame1_poses(np.zeros(1), x0, p.base_offset_y)[0]  # any φ: the axis is fixed
+    a0 = pose[:, :3] @ np.array([-x0, 0.0, 0.0]) + pose[:, 3]  # tripod base frame
+    u = pose[:, :3] @ np.array([0.0, 1.0, 0.0])
+    mt, mo = np.asarray(mount_t, float), np.asarray(mount_o, float)
+    c = area.to_indices().astype(np.float64) * area.delta  # voxel centres, other's frame
+    c = ((c @ mo[:, :3].T + mo[:, 3]) - mt[:, 3]) @ mt[:, :3]  # -> tripod base frame
+    s = (c - a0) @ u
+    r = np.linalg.norm(c - a0 - s[:, None] * u, axis=1)
+    d = np.hypot(np.maximum(r - rho, 0.0), np.maximum(np.maximum(s - hi[1], lo[1] - s), 0.0))
+    half = math.sqrt(3.0) / 2 * area.delta * (1 + 1e-9)
+    return float(d.min()) - half - PROOF_SLACK if len(d) else math.inf
+
+
 def area_lower_bound(a: VoxelSet, mount_a, b: VoxelSet, mount_b, *,
                      enough: float | None = None) -> tuple[float, np.ndarray, int]:  # fmt: skip
     """(L [m], closest (2, 3) cell frame, pairs evaluated): certified lower bound of the
@@ -204,6 +232,19 @@ class CellPlacement:
                 if offs[ia] <= x < offs[ia + 1] and offs[ib] <= y < offs[ib + 1]:
                     rows.append((x - offs[ia], y - offs[ib]))
         self.pairs = np.array(rows, dtype=np.int64).reshape(-1, 2)
+        # checked link–box pairs between the two robots: (box owner, other robot, the
+        # link's radius [m], "link/box" name) — a robot's moving box (the tripod's
+        # turntable) is not part of its area, so it gets its own bound in prove()
+        bodies = self.cell.pairs.bodies
+        self.box_pairs: list[tuple[RobotArea, RobotArea, float, str]] = []
+        for p in self.cell.pairs.checked:
+            if p.kind != "capsule-box":
+                continue
+            cap, box = bodies[p.a], bodies[p.b]
+            for own, oth in ((self.a, self.b), (self.b, self.a)):
+                if box.robot == robots[own.index].name and cap.robot == robots[oth.index].name:
+                    r = float(robots[oth.index].radii[p.a - offs[oth.index]])
+                    self.box_pairs.append((own, oth, r, f"{cap.name}/{box.name}"))
         ra, rb = np.asarray(robots[ia].radii, float), np.asarray(robots[ib].radii, float)
         self.pair_radii = ra[self.pairs[:, 0]] + rb[self.pairs[:, 1]]
         self._rng = np.random.default_rng(self.seed)
@@ -300,14 +341,40 @@ class CellPlacement:
         t0 = time.perf_counter()
         ma, mb = self.cell.mounts[self.a.index], self.cell.mounts[self.b.index]
         lb, closest, n = area_lower_bound(self.a.area, ma, self.b.area, mb, enough=self.radii)
-        stats = {"pairs_evaluated": n, "checked_pairs": len(self.pairs)}
-        if lb > self.radii:
+        stats: dict = {"pairs_evaluated": n, "checked_pairs": len(self.pairs)}
+        boxes_ok = True
+        if lb > self.radii and self.box_pairs:
+            stats["box_pairs"] = self._box_evidence()
+            boxes_ok = all(e["lower_bound_mm"] > e["radius_mm"] for e in stats["box_pairs"])
+        if lb > self.radii and boxes_ok:
             return PlacementProof(PROVEN_SAFE, lb, self.radii, closest, None, math.inf,
                                   time.perf_counter() - t0, stats)  # fmt: skip
         w, best = self.witness() if search else (None, math.inf)
         verdict = PROVEN_INTERSECT if w is not None else UNDECIDED
         return PlacementProof(verdict, lb, self.radii, closest, w, best,
                               time.perf_counter() - t0, stats)  # fmt: skip
+
+    def _box_evidence(self) -> list[dict]:
+        """Per box owner: a certified lower bound [mm] of the distance from its moving box
+        at every joint value to the other robot's area, beside the largest link radius [mm]
+        of a checked pair between them (the bound must exceed it)."""
+        from kinematics.robots.tripod import TripodRobot
+
+        out = []
+        for own, oth in ((self.a, self.b), (self.b, self.a)):
+            rows = [bp for bp in self.box_pairs if bp[0] is own]
+            if not rows:
+                continue
+            robot = self.cell.robots[own.index]
+            mo, mb = self.cell.mounts[own.index], self.cell.mounts[oth.index]
+            if isinstance(robot, TripodRobot):
+                lb = turntable_lower_bound(robot, mo, oth.area, mb)
+            else:  # no bound for this kind's boxes: never proven safe
+                lb = -math.inf
+            out.append({"pairs": [bp[3] for bp in rows],
+                        "lower_bound_mm": lb * 1e3,
+                        "radius_mm": max(bp[2] for bp in rows) * 1e3})  # fmt: skip
+        return out
 
     def paper(self) -> dict:
         """Condition (56) beside the proof (:func:`paper_criterion`)."""
@@ -352,8 +419,12 @@ def urdf_area(cell: Cell, index: int, *, delta: float, budget: int, cache: Path 
         area = lay.area_possible
         source = f"computed in {time.perf_counter() - t0:.1f} s (δ = {delta * 1e3:g} mm)"
         if cache is not None and write:
-            save_urdf_layers(chain, lay, cache)
-            source += f", written to {cache}"
+            try:
+                save_urdf_layers(chain, lay, cache)
+                source += f", written to {cache}"
+            except OSError as exc:  # a read-only cache: the result stands, only not kept
+                log.warning("URDF layers not written to %s: %s", cache, exc)
+                source += f", not written ({exc.strerror or exc})"
     _MEMO[key] = area
     return urdf_area_from(cell, index, area, source)
 
@@ -401,9 +472,13 @@ def _cached_area(key: str, path: Path | None, compute: Callable[[], VoxelSet],
     area = compute()
     source = f"computed in {time.perf_counter() - t0:.1f} s (δ = {delta * 1e3:g} mm)"
     if path is not None and write:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        area.save(path, hash=key)
-        source += f", written to {path}"
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            area.save(path, hash=key)
+            source += f", written to {path}"
+        except OSError as exc:  # a read-only cache: the result stands, only not kept
+            log.warning("area not written to %s: %s", path, exc)
+            source += f", not written ({exc.strerror or exc})"
     _MEMO[key] = area
     return area, source
 
@@ -423,7 +498,7 @@ def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None, *,
     from kinematics.model import CellModel
     from kinematics.robots.tripod import TripodRobot
 
-    from .store import ALGORITHM_VERSION, layer_hash, layer_path, load_layers
+    from .store import ALGORITHM_VERSION, layer_path, load_layers
     from .tripod_constraints import TripodConstraints, point_feasible
 
     robot = cell.robots[index]
@@ -447,7 +522,9 @@ def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None, *,
     if area is None:
         from .layers import compute_layers
 
-        key = f"tripod-a{ALGORITHM_VERSION}-" + layer_hash(scene, "tripod_area_swept")
+        # the area leaves out configurations with a platform joint on the turntable
+        key = f"tripod-a{ALGORITHM_VERSION}-" + scene.geometry_hash("tripod", "turntable",
+                                                                     "covering")  # fmt: skip
         path = None if cache is None else Path(cache) / f"{robot.name}_tripod_area_swept.npz"
         area, src = _cached_area(
             key, path,

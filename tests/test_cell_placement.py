@@ -218,12 +218,34 @@ def _check_witness(cell, cp, proof):
     assert float(d) < cell.radii[a] + cell.radii[b]
 
 
+def _cross_box_clearance(cell, ia, ib, q):
+    """(N,) least clearance of every link of one robot against every box of the other
+    (the tripod's turntable), by the obvious segment–box distance (tests/naive)."""
+    offs = np.cumsum([0] + [len(r.link_names) for r in cell.robots])
+    nb = [len(getattr(r, "box_names", ())) for r in cell.robots]
+    boffs = np.cumsum([0] + nb)
+    ext, poses, seg = cell.box_extents, cell.box_poses(q), cell.link_segments(q)
+    least = np.full(len(q), np.inf)
+    for own, oth in ((ia, ib), (ib, ia)):
+        for k in range(boffs[own], boffs[own + 1]):
+            lo, hi = ext[k, :3], ext[k, 3:]
+            rot, t = poses[:, k, :, :3], poses[:, k, :, 3]
+            blo, bhi = np.broadcast_to(lo, (len(q), 3)), np.broadcast_to(hi, (len(q), 3))
+            for li in range(offs[oth], offs[oth + 1]):
+                a = np.einsum("nij,ni->nj", rot, seg[:, li, 0] - t)  # into the box frame
+                b = np.einsum("nij,ni->nj", rot, seg[:, li, 1] - t)
+                d = naive.segment_box_pieces(a, b, blo, bhi)[0] - cell.radii[li]
+                least = np.minimum(least, d)
+    return least
+
+
 def _sampler_safe(cell, ia, ib, n=100_000):
     rng = np.random.default_rng(11)
     least = np.inf
     for _ in range(n // 25_000):
         q = _random_feasible(cell, rng, 25_000)
         least = min(least, float(_cross_clearance(cell, ia, ib, q).min()))
+        least = min(least, float(_cross_box_clearance(cell, ia, ib, q).min()))  # link–box
     assert least > 0.0, least
     return least
 
@@ -461,3 +483,37 @@ def test_cli_scaled_tripod(tmp_path):
     r = _cli(*args, cwd=".")
     out = json.loads(r.stdout)
     assert out["areas"]["tripod"]["source"].endswith("tripod_tripod_area_swept.npz")
+
+
+def test_a_link_in_the_turntable_is_never_proven_safe(cells):
+    """The turntable is not part of the tripod's area: a planar arm whose base sits in the
+    plate near its corner, far from every tripod link's area, must not be proven safe (it
+    was: L = 310 mm between the areas), and a feasible configuration really collides."""
+    from coverings.cell_placement import planar_area
+    from kinematics.params import DEG, PlacementRanges, SerialParams
+    from kinematics.robots.planar_arm import PlanarArmRobot
+
+    cell, _ = cells["tripod_ur5"]
+    lam = -45 * DEG
+    arm = PlanarArmRobot(
+        "arm", SerialParams(), PlacementRanges((0.0, 0.001), (0.0, 0.001), (lam - 0.01, lam + 0.01))
+    )
+    mounts = (cell.mounts[0], mount_pose([0.43, 0.43, 0.215], [0, 0, 0]))
+    near = Cell((cell.robots[0], arm), mounts)
+    ta, pa = tripod_area(near, 0), planar_area(near, 1, delta=AREA_DELTA)
+    cp = CellPlacement(near, ta, pa, n_table=2000)
+    proof = cp.prove()
+    assert proof.verdict != PROVEN_SAFE
+    (box,) = proof.stats["box_pairs"]
+    assert box["lower_bound_mm"] <= box["radius_mm"]
+    # the collision is real: a feasible tripod pose (the tables' first, at φ = 0) and the arm
+    qt = cp.table_a[:1].copy()
+    qt[:, 3] = 0.0
+    q = np.c_[qt, [[0.7, 0.7, 0.0, 0.0, 0.0, lam]]]
+    assert _tripod_feasible(near.robots[0], qt)[0]
+    assert _cross_box_clearance(near, 0, 1, q)[0] < 0
+    # and far away the turntable's bound proves it safe
+    far = _moved(near, 1, [3.0, 0.0, 0.215])
+    proof = CellPlacement(far, ta, pa, n_table=2000).prove()
+    assert proof.verdict == PROVEN_SAFE
+    assert proof.stats["box_pairs"][0]["lower_bound_mm"] > proof.stats["box_pairs"][0]["radius_mm"]
