@@ -517,3 +517,18 @@ def test_a_link_in_the_turntable_is_never_proven_safe(cells):
     proof = CellPlacement(far, ta, pa, n_table=2000).prove()
     assert proof.verdict == PROVEN_SAFE
     assert proof.stats["box_pairs"][0]["lower_bound_mm"] > proof.stats["box_pairs"][0]["radius_mm"]
+
+
+def test_tripod_area_cache_tells_turntables_apart(tripod_arm):
+    """The area leaves out configurations with a platform joint on the plate: two tripods
+    that differ only in their turntable get their own areas, never one reused."""
+    from kinematics.params import MM, TurntableParams
+    from kinematics.robots.tripod import TripodRobot
+
+    cell, (ta, _) = tripod_arm
+    t = cell.robots[0]
+    small = TripodRobot(t.name, t.params, TurntableParams(size_x=50 * MM, size_y=50 * MM))
+    other = Cell((small, cell.robots[1]), cell.mounts)
+    tb = tripod_area(other, 0, delta=AREA_DELTA)
+    assert tb.source != "computed earlier in this run"
+    assert tb.area.count >= ta.area.count  # a smaller plate blocks no more configurations
