@@ -27,10 +27,20 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .segments import closest_parameters, inverse_or_zero, segment_box
+from .segments import closest_parameters, inverse_or_zero, segment_box, segment_segment
 
 _CHUNK = 64  # configurations per vectorised chunk
 _BLOCKS = 64  # parallel work items (≥ threads, for load balance)
+#: [m] slack on the pruning bounds of :func:`pair_chunk` (covers their rounding)
+PRUNE_MARGIN = 1e-9
+#: What :func:`pair_chunk` does with a capsule pair (its ``plan``, from :func:`plan_pairs`):
+#: test its ball bound and compute it only if needed; compute it first (a lead pair);
+#: compute it without a test (needed in most chunks, so the test would cost more).
+PLAN_TEST, PLAN_LEAD, PLAN_ALWAYS = 0, 1, 2
+LEAD_PAIRS = 8  # lead pairs at most
+PLAN_SAMPLE = 4096  # configurations a plan is made from
+PLAN_MIN_N = 8 * PLAN_SAMPLE  # check_capsules makes a plan for N >= this (else all PLAN_ALWAYS)
+ALWAYS_ABOVE = 0.6  # a pair needed in more than this share of chunks is PLAN_ALWAYS
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -49,8 +59,8 @@ def _to_box(bp, kb, i, x, y, z):
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def _check_kernel(
-    segs, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, moving, collide,
-    mask, clear, pair,
+    segs, radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, poses, moving,
+    collide, mask, clear, pair,
 ):  # fmt: skip
     """Blocks of chunks in parallel (numba prange), see :func:`_check_block`."""
     n_chunks = (segs.shape[0] + _CHUNK - 1) // _CHUNK
@@ -58,15 +68,15 @@ def _check_kernel(
     for blk in prange(n_blocks):
         _check_block(
             segs, (n_chunks * blk) // n_blocks, (n_chunks * (blk + 1)) // n_blocks, radii,
-            cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, moving, collide, mask,
-            clear, pair,
+            cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, poses, moving, collide,
+            mask, clear, pair,
         )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _check_block(
-    segs, c0, c1, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, poses, moving,
-    collide, mask, clear, pair,
+    segs, c0, c1, radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, poses,
+    moving, collide, mask, clear, pair,
 ):  # fmt: skip
     """Chunks c0..c1-1 of _CHUNK configurations (a short last chunk padded with copies of
     its last row): segment origins and directions and the box poses transposed into
@@ -87,6 +97,10 @@ def _check_block(
     best = np.empty(_CHUNK)
     bestp = np.empty(_CHUNK, dtype=np.int64)
     msk = np.empty((words, _CHUNK), dtype=np.uint64)
+    H = np.empty((n_links, _CHUNK))
+    M = np.empty((n_links, 3, _CHUNK))
+    LIM = np.empty(_CHUNK)
+    BW = np.empty((max(n_box, 1), 6, _CHUNK))
     for c in range(c0, c1):
         i0 = c * _CHUNK
         m = min(_CHUNK, n - i0)
@@ -109,8 +123,8 @@ def _check_block(
                             BP[kb, 3 * j + e, i] = poses[row, kb, j, e]
                         BP[kb, 9 + j, i] = poses[row, kb, j, 3]
         pair_chunk(
-            P, D, A, IA, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, BP, moving,
-            Q, bd2, bp2, best, bestp, msk,
+            P, D, A, IA, radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, BP,
+            moving, Q, bd2, bp2, best, bestp, msk, H, M, LIM, BW,
         )  # fmt: skip
         for i in range(m):
             hit = False
@@ -123,9 +137,46 @@ def _check_block(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _pair_d2(P, D, A, IA, la, lb, out):
+    """Squared distance between the segments of links la and lb in every lane into out (C,)
+    (:func:`~kinematics.segments.closest_parameters`)."""
+    for i in range(_CHUNK):
+        rx = P[la, 0, i] - P[lb, 0, i]
+        ry = P[la, 1, i] - P[lb, 1, i]
+        rz = P[la, 2, i] - P[lb, 2, i]
+        d1x = D[la, 0, i]
+        d1y = D[la, 1, i]
+        d1z = D[la, 2, i]
+        d2x = D[lb, 0, i]
+        d2y = D[lb, 1, i]
+        d2z = D[lb, 2, i]
+        s, t = closest_parameters(
+            rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, A[la, i], A[lb, i], IA[la, i], IA[lb, i]
+        )
+        ex = rx + s * d1x - t * d2x
+        ey = ry + s * d1y - t * d2y
+        ez = rz + s * d1z - t * d2z
+        out[i] = ex * ex + ey * ey + ez * ez
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _record(d2s, p, k, r2, bd2, bp2, msk):
+    """Pair p (radius class k, radii sum² r2) at squared distances d2s (C,) into the
+    per-class minima bd2, bp2 (the lower pair index at a tie) and the mask msk."""
+    w = p >> 6
+    bit = np.uint64(1) << np.uint64(p & 63)
+    for i in range(_CHUNK):
+        d2 = d2s[i]
+        better = d2 < bd2[k, i] or (d2 == bd2[k, i] and p < bp2[k, i])
+        bd2[k, i] = d2 if better else bd2[k, i]
+        bp2[k, i] = p if better else bp2[k, i]
+        msk[w, i] = (msk[w, i] | bit) if d2 <= r2 else msk[w, i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def pair_chunk(
-    P, D, A, IA, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, BP, moving, Q, bd2,
-    bp2, best, bestp, msk,
+    P, D, A, IA, radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, BP, moving,
+    Q, bd2, bp2, best, bestp, msk, H, M, LIM, BW,
 ):  # fmt: skip
     """Every checked pair of one chunk of _CHUNK configurations (lanes), the pair loop of
     the fused kernel of :mod:`kinematics.interference` over capsule lists; shared by
@@ -134,52 +185,76 @@ def pair_chunk(
 
     In: P, D (L, 3, C) segment origins and directions [m] (cell frame), A, IA (L, C) |D|²
     and its inverse (0 for a point), radii (L,), cap_pairs (P, 2), pclass (P,) radius-sum
-    class of each capsule pair, class_rsum (n_cls,), box_pairs (Q, 2) (link, box), boxes
+    class of each capsule pair, class_rsum (n_cls,), plan (P,) int8 (PLAN_TEST,
+    PLAN_LEAD, PLAN_ALWAYS; :func:`plan_pairs`), box_pairs (Q, 2) (link, box), boxes
     (K, 6) lo, hi in the box's frame, BP (K, 12, C) the pose of each moving box (R
     row-major, t; unused for a box with moving[k] False: axis-aligned in the cell frame).
-    Scratch: Q (6, C), bd2, bp2 (n_cls, C). Out: best (C,) minimum clearance, bestp (C,)
-    its pair (capsule pairs first, then box pairs), msk (W, C) bit p of word p // 64 set
-    when pair p collides (clearance <= 0).
+    Scratch: Q (6, C), bd2, bp2 (n_cls, C), H (L, C), M (L, 3, C), LIM (C,), BW (K, 6,
+    C). Out: best (C,) minimum clearance, bestp (C,) its pair (capsule pairs first, then
+    box pairs; at a tie the lowest index of the lowest radius class), msk (W, C) bit p of
+    word p // 64 set when pair p collides (clearance <= 0).
 
-    Every capsule pair's squared distance exactly (one square root per radius-sum class at
-    the end); every box pair in the box's frame, skipped for the whole chunk when the gap
-    between the segment's bounding box and the box proves it can neither collide nor be
-    the minimum in any lane.
+    Pruning, exact (the outputs are those of computing every pair, bit for bit): the lead
+    pairs are computed first; their clearances give per lane LIM = max(their minimum, 0)
+    + PRUNE_MARGIN, at least the minimum clearance and positive. Each link's capsule lies
+    in the ball about its segment's midpoint M of radius H = |D|/2 + r; a PLAN_TEST pair
+    whose ball bound |M_a - M_b| - H_a - H_b exceeds LIM in every lane of the chunk can
+    neither collide nor be the minimum there and is skipped. The others get their squared
+    distance exactly (one square root per radius-sum class at the end). A box pair is
+    skipped when the gap between the segment's bounding box and the box's bounding box in
+    the cell frame (for a moving box, then again in its own frame) exceeds the radius plus
+    max(exact minimum, 0) + PRUNE_MARGIN in every lane. PRUNE_MARGIN (1 nm) covers the
+    rounding of the bounds. No lead pair: no capsule pair is skipped.
     """
     n_cls = class_rsum.shape[0]
     n_cap = cap_pairs.shape[0]
+    n_links = H.shape[0]
     bd2[:, :] = np.inf
     bp2[:, :] = -1
     msk[:, :] = 0
+    n_lead = 0
+    for i in range(_CHUNK):
+        LIM[i] = np.inf
     for p in range(n_cap):
+        if plan[p] != PLAN_LEAD:
+            continue
+        n_lead += 1
         la = cap_pairs[p, 0]
         lb = cap_pairs[p, 1]
         k = pclass[p]
-        r2 = class_rsum[k] * class_rsum[k]
-        w = p >> 6
-        bit = np.uint64(1) << np.uint64(p & 63)
+        rsum = class_rsum[k]
+        _pair_d2(P, D, A, IA, la, lb, Q[0])
+        _record(Q[0], p, k, rsum * rsum, bd2, bp2, msk)
         for i in range(_CHUNK):
-            rx = P[la, 0, i] - P[lb, 0, i]
-            ry = P[la, 1, i] - P[lb, 1, i]
-            rz = P[la, 2, i] - P[lb, 2, i]
-            d1x = D[la, 0, i]
-            d1y = D[la, 1, i]
-            d1z = D[la, 2, i]
-            d2x = D[lb, 0, i]
-            d2y = D[lb, 1, i]
-            d2z = D[lb, 2, i]
-            s, t = closest_parameters(
-                rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, A[la, i], A[lb, i],
-                IA[la, i], IA[lb, i],
-            )  # fmt: skip
-            ex = rx + s * d1x - t * d2x
-            ey = ry + s * d1y - t * d2y
-            ez = rz + s * d1z - t * d2z
-            d2 = ex * ex + ey * ey + ez * ez
-            better = d2 < bd2[k, i]
-            bd2[k, i] = d2 if better else bd2[k, i]
-            bp2[k, i] = p if better else bp2[k, i]
-            msk[w, i] = (msk[w, i] | bit) if d2 <= r2 else msk[w, i]
+            LIM[i] = min(LIM[i], math.sqrt(Q[0, i]) - rsum)
+    for i in range(_CHUNK):
+        LIM[i] = max(LIM[i], 0.0) + PRUNE_MARGIN
+    if n_lead > 0:
+        for L in range(n_links):
+            for i in range(_CHUNK):
+                H[L, i] = 0.5 * math.sqrt(A[L, i]) + radii[L]
+                for j in range(3):
+                    M[L, j, i] = P[L, j, i] + 0.5 * D[L, j, i]
+    for p in range(n_cap):
+        code = plan[p]
+        if code == PLAN_LEAD:
+            continue
+        la = cap_pairs[p, 0]
+        lb = cap_pairs[p, 1]
+        k = pclass[p]
+        rsum = class_rsum[k]
+        if code == PLAN_TEST and n_lead > 0:
+            needed = 0
+            for i in range(_CHUNK):
+                cx = M[la, 0, i] - M[lb, 0, i]
+                cy = M[la, 1, i] - M[lb, 1, i]
+                cz = M[la, 2, i] - M[lb, 2, i]
+                reach = H[la, i] + H[lb, i] + LIM[i]
+                needed += 1 if cx * cx + cy * cy + cz * cz <= reach * reach else 0
+            if needed == 0:
+                continue
+        _pair_d2(P, D, A, IA, la, lb, Q[0])
+        _record(Q[0], p, k, rsum * rsum, bd2, bp2, msk)
     for i in range(_CHUNK):
         best[i] = np.inf
         bestp[i] = -1
@@ -190,34 +265,66 @@ def pair_chunk(
             better = cl < best[i]
             best[i] = cl if better else best[i]
             bestp[i] = bp2[k, i] if better else bestp[i]
+    if box_pairs.shape[0] == 0:
+        return
+    for kb in range(boxes.shape[0]):  # every box's bounding box in the cell frame, per lane
+        if moving[kb]:
+            mx = 0.5 * (boxes[kb, 0] + boxes[kb, 3])
+            my = 0.5 * (boxes[kb, 1] + boxes[kb, 4])
+            mz = 0.5 * (boxes[kb, 2] + boxes[kb, 5])
+            hx = 0.5 * (boxes[kb, 3] - boxes[kb, 0])
+            hy = 0.5 * (boxes[kb, 4] - boxes[kb, 1])
+            hz = 0.5 * (boxes[kb, 5] - boxes[kb, 2])
+            for j in range(3):
+                for i in range(_CHUNK):
+                    r0 = BP[kb, 3 * j, i]
+                    r1 = BP[kb, 3 * j + 1, i]
+                    r2 = BP[kb, 3 * j + 2, i]
+                    c = r0 * mx + r1 * my + r2 * mz + BP[kb, 9 + j, i]
+                    h = abs(r0) * hx + abs(r1) * hy + abs(r2) * hz
+                    BW[kb, j, i] = c - h
+                    BW[kb, 3 + j, i] = c + h
+        else:
+            for j in range(6):
+                for i in range(_CHUNK):
+                    BW[kb, j, i] = boxes[kb, j]
     for p in range(box_pairs.shape[0]):
         la = box_pairs[p, 0]
         kb = box_pairs[p, 1]
         ra = radii[la]
+        needed = 0
+        for i in range(_CHUNK):
+            gx = _gap(P[la, 0, i], P[la, 0, i] + D[la, 0, i], BW[kb, 0, i], BW[kb, 3, i])
+            gy = _gap(P[la, 1, i], P[la, 1, i] + D[la, 1, i], BW[kb, 1, i], BW[kb, 4, i])
+            gz = _gap(P[la, 2, i], P[la, 2, i] + D[la, 2, i], BW[kb, 2, i], BW[kb, 5, i])
+            lim = max(best[i], 0.0) + ra + PRUNE_MARGIN
+            needed += 1 if gx * gx + gy * gy + gz * gz <= lim * lim else 0
+        if needed == 0:
+            continue
         lo = (boxes[kb, 0], boxes[kb, 1], boxes[kb, 2])
         hi = (boxes[kb, 3], boxes[kb, 4], boxes[kb, 5])
+        pp = n_cap + p
         if moving[kb]:
             for i in range(_CHUNK):
                 x0, y0, z0 = P[la, 0, i], P[la, 1, i], P[la, 2, i]
                 x1, y1, z1 = x0 + D[la, 0, i], y0 + D[la, 1, i], z0 + D[la, 2, i]
                 Q[0, i], Q[1, i], Q[2, i] = _to_box(BP, kb, i, x0, y0, z0)
                 Q[3, i], Q[4, i], Q[5, i] = _to_box(BP, kb, i, x1, y1, z1)
+            needed = 0  # again in the box's own frame (tighter)
+            for i in range(_CHUNK):
+                gx = _gap(Q[0, i], Q[3, i], lo[0], hi[0])
+                gy = _gap(Q[1, i], Q[4, i], lo[1], hi[1])
+                gz = _gap(Q[2, i], Q[5, i], lo[2], hi[2])
+                lim = max(best[i], 0.0) + ra + PRUNE_MARGIN
+                needed += 1 if gx * gx + gy * gy + gz * gz <= lim * lim else 0
+            if needed == 0:
+                continue
         else:
             for i in range(_CHUNK):
                 Q[0, i], Q[1, i], Q[2, i] = P[la, 0, i], P[la, 1, i], P[la, 2, i]
                 Q[3, i] = P[la, 0, i] + D[la, 0, i]
                 Q[4, i] = P[la, 1, i] + D[la, 1, i]
                 Q[5, i] = P[la, 2, i] + D[la, 2, i]
-        needed = 0
-        for i in range(_CHUNK):
-            gx = _gap(Q[0, i], Q[3, i], lo[0], hi[0])
-            gy = _gap(Q[1, i], Q[4, i], lo[1], hi[1])
-            gz = _gap(Q[2, i], Q[5, i], lo[2], hi[2])
-            lim = max(best[i], 0.0) + ra
-            needed += 1 if gx * gx + gy * gy + gz * gz <= lim * lim else 0
-        if needed == 0:
-            continue
-        pp = n_cap + p
         w = pp >> 6
         bit = np.uint64(1) << np.uint64(pp & 63)
         for i in range(_CHUNK):
@@ -262,7 +369,7 @@ def _index_pairs(name: str, a, n_cols: int, limits: tuple[int, int]) -> np.ndarr
 
 
 def check_capsules(
-    segments, radii, cap_pairs, box_pairs=(), boxes=(), box_poses=None, *, threads=None
+    segments, radii, cap_pairs, box_pairs=(), boxes=(), box_poses=None, *, threads=None, plan=None
 ) -> CapsuleResult:
     """Interference of N configurations given as capsule lists.
 
@@ -275,6 +382,9 @@ def check_capsules(
         box_poses: None (every box axis-aligned in the cell frame) or (N, K, 3, 4) [m] the
             pose of each box in each configuration (p_cell = R p_box + t).
         threads: numba threads for this call (benchmarks).
+        plan: (P,) int8, what :func:`pair_chunk` does with each capsule pair (speed only:
+            the results are the same); None: :func:`plan_pairs` of PLAN_SAMPLE of the
+            configurations when N >= PLAN_MIN_N, else every pair PLAN_ALWAYS.
     """
     segs = np.ascontiguousarray(np.asarray(segments, dtype=np.float64))
     if segs.ndim != 4 or segs.shape[2:] != (2, 3):
@@ -298,6 +408,14 @@ def check_capsules(
         if poses.shape != (n, bx.shape[0], 3, 4):
             raise ValueError(f"box_poses: expected ({n}, {bx.shape[0]}, 3, 4), got {poses.shape}")
     rsum, pclass = radius_classes(r, cp)
+    if plan is None:
+        plan = np.full(cp.shape[0], PLAN_ALWAYS, dtype=np.int8)
+        if n >= PLAN_MIN_N and cp.shape[0]:
+            head = segs[:: n // PLAN_SAMPLE][:PLAN_SAMPLE]
+            plan = plan_pairs(head, r, cp, _capsule_clearances(head, r, cp))
+    plan = np.ascontiguousarray(plan, dtype=np.int8)
+    if plan.shape != (cp.shape[0],) or not np.isin(plan, (0, 1, 2)).all():
+        raise ValueError(f"plan: expected ({cp.shape[0]},) values in 0, 1, 2")
     collide = np.empty(n, dtype=np.bool_)
     mask = np.empty((n, mask_words(cp.shape[0] + bp.shape[0])), dtype=np.uint64)
     clear = np.empty(n)
@@ -309,11 +427,66 @@ def check_capsules(
         dynamic = n > 4 * _CHUNK * numba.get_num_threads()
         with numba.parallel_chunksize(1) if dynamic else contextlib.nullcontext():
             _check_kernel(
-                segs, r, cp, pclass, rsum, bp, bx, poses, moving, collide, mask, clear, pair
-            )
+                segs, r, cp, pclass, rsum, plan, bp, bx, poses, moving, collide, mask, clear,
+                pair,
+            )  # fmt: skip
     finally:
         numba.set_num_threads(old)
     return CapsuleResult(collide, clear, pair, mask)
+
+
+def plan_pairs(segments, radii, cap_pairs, clear) -> np.ndarray:
+    """(P,) int8 plan of :func:`pair_chunk` from sample configurations: segments (N, L, 2, 3)
+    [m] and the capsule pairs' clearances clear (N, P) [m]. Lead pairs: the (at most
+    LEAD_PAIRS) most frequent nearest pairs. Each other pair: PLAN_ALWAYS when its ball
+    bound does not exceed the lead pairs' LIM in some lane of more than ALWAYS_ABOVE of
+    the sample's chunks of _CHUNK, else PLAN_TEST. Speed only: the kernel's results do
+    not depend on the plan."""
+    segs = np.asarray(segments, dtype=np.float64)
+    cl = np.asarray(clear, dtype=np.float64)
+    cp = np.asarray(cap_pairs, dtype=np.int64).reshape(-1, 2)
+    n_cap = cp.shape[0]
+    counts = np.bincount(np.argmin(cl, axis=1), minlength=n_cap)
+    order = np.argsort(-counts, kind="stable")[:LEAD_PAIRS]
+    lead = np.zeros(n_cap, dtype=np.bool_)
+    lead[order[counts[order] > 0]] = True
+    plan = np.where(lead, PLAN_LEAD, PLAN_TEST).astype(np.int8)
+    n_chunks = segs.shape[0] // _CHUNK
+    if n_chunks == 0:
+        return plan
+    lim = np.maximum(cl[:, lead].min(axis=1), 0.0)
+    mid = segs.mean(axis=2)
+    h = 0.5 * np.linalg.norm(segs[:, :, 1] - segs[:, :, 0], axis=2) + radii
+    bound = (
+        np.linalg.norm(mid[:, cp[:, 0]] - mid[:, cp[:, 1]], axis=2)
+        - h[:, cp[:, 0]]
+        - h[:, cp[:, 1]]
+    )
+    need = (bound <= lim[:, None])[: n_chunks * _CHUNK].reshape(n_chunks, _CHUNK, n_cap)
+    share = need.any(axis=1).mean(axis=0)
+    plan[(~lead) & (share > ALWAYS_ABOVE)] = PLAN_ALWAYS
+    return plan
+
+
+@njit(cache=True, error_model="numpy")
+def _clearance_kernel(segs, radii, cap_pairs, out):
+    for n in range(segs.shape[0]):
+        for p in range(cap_pairs.shape[0]):
+            a = cap_pairs[p, 0]
+            b = cap_pairs[p, 1]
+            s = segs[n]
+            d, _, _ = segment_segment(
+                (s[a, 0, 0], s[a, 0, 1], s[a, 0, 2]), (s[a, 1, 0], s[a, 1, 1], s[a, 1, 2]),
+                (s[b, 0, 0], s[b, 0, 1], s[b, 0, 2]), (s[b, 1, 0], s[b, 1, 1], s[b, 1, 2]),
+            )  # fmt: skip
+            out[n, p] = d - radii[a] - radii[b]
+
+
+def _capsule_clearances(segs: np.ndarray, radii: np.ndarray, cap_pairs: np.ndarray) -> np.ndarray:
+    """Every capsule pair's clearance (N, P) [m], one configuration at a time."""
+    out = np.empty((segs.shape[0], cap_pairs.shape[0]))
+    _clearance_kernel(np.ascontiguousarray(segs), radii, cap_pairs, out)
+    return out
 
 
 def mask_words(n_pairs: int) -> int:

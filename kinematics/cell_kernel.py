@@ -29,6 +29,7 @@ clearance and closest points (one configuration at a time, no pruning).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -39,9 +40,12 @@ from numba import njit, prange
 from . import model as M
 from .capsule_kernel import (
     _CHUNK,
+    PLAN_ALWAYS,
+    PLAN_SAMPLE,
     CapsuleResult,
     mask_words,
     pair_chunk,
+    plan_pairs,
     radius_classes,
 )
 from .robots.urdf_chain import FIXED, REVOLUTE, apply, compose, motion, origin_tuple
@@ -84,6 +88,7 @@ class CellData:
     box_pairs: np.ndarray  # (Q, 2) (link, box)
     boxes: np.ndarray  # (K, 6)
     moving: np.ndarray  # (K,) bool
+    plan: np.ndarray  # (P,) int8 what the pair loop does with each capsule pair (speed only)
 
     @property
     def n_pairs(self) -> int:
@@ -162,7 +167,7 @@ def pack_cell(cell: Cell) -> CellData:
     def arr(parts, shape, dtype):
         return np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros(shape), dtype)
 
-    return CellData(
+    data = CellData(
         dof=qcol,
         n_points=pt,
         rob_i=np.ascontiguousarray(rob_i, dtype=np.int64),
@@ -182,7 +187,24 @@ def pack_cell(cell: Cell) -> CellData:
         box_pairs=np.ascontiguousarray(boxp, dtype=np.int64),
         boxes=np.ascontiguousarray(boxes, dtype=np.float64),
         moving=np.arange(boxes.shape[0]) < n_moving,
+        plan=np.full(len(cap), PLAN_ALWAYS, dtype=np.int8),
     )
+    return dataclasses.replace(data, plan=_plan(data, cell))
+
+
+def _plan(data: CellData, cell: Cell) -> np.ndarray:
+    """The pair loop's plan (:func:`kinematics.capsule_kernel.plan_pairs`) from PLAN_SAMPLE
+    configurations drawn uniformly in the joint ranges (a fixed seed: the same cell gets
+    the same plan; speed only, the results do not depend on it)."""
+    n_cap = data.cap_pairs.shape[0]
+    if n_cap == 0 or data.dof == 0:
+        return data.plan
+    lo = np.array([j.lower for j in cell.joints], dtype=np.float64)
+    hi = np.array([j.upper for j in cell.joints], dtype=np.float64)
+    rng = np.random.default_rng(20261218)
+    q = lo + (hi - lo) * rng.random((PLAN_SAMPLE, data.dof))
+    segs, clear, _ = pair_details(data, q)
+    return plan_pairs(segs, data.radii, data.cap_pairs, clear[:, :n_cap])
 
 
 # ----------------------------------------------------------------------------------------
@@ -338,8 +360,8 @@ def _fk_chunk(
 @njit(cache=True, error_model="numpy", parallel=True)
 def _cell_kernel(
     q, rob_i, rob_f, mounts, body_i, body_f, body_origin, cap_body, cap_ends, n_points, ends,
-    len2, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, moving, collide, mask,
-    clear, pair, nonfinite,
+    len2, radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, moving, collide,
+    mask, clear, pair, nonfinite,
 ):  # fmt: skip
     """Blocks of chunks in parallel (numba prange), see :func:`_cell_block`."""
     n_chunks = (q.shape[0] + _CHUNK - 1) // _CHUNK
@@ -348,7 +370,7 @@ def _cell_kernel(
         _cell_block(
             q, (n_chunks * blk) // n_blocks, (n_chunks * (blk + 1)) // n_blocks, rob_i, rob_f,
             mounts, body_i, body_f, body_origin, cap_body, cap_ends, n_points, ends, len2,
-            radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, moving, collide, mask,
+            radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, moving, collide, mask,
             clear, pair, nonfinite,
         )  # fmt: skip
 
@@ -356,8 +378,8 @@ def _cell_kernel(
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _cell_block(
     q, c0, c1, rob_i, rob_f, mounts, body_i, body_f, body_origin, cap_body, cap_ends,
-    n_points, ends, len2, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, moving,
-    collide, mask, clear, pair, nonfinite,
+    n_points, ends, len2, radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes,
+    moving, collide, mask, clear, pair, nonfinite,
 ):  # fmt: skip
     """Chunks c0..c1-1 of _CHUNK configurations (a short last chunk padded with copies of
     its last row): finiteness count, :func:`_fk_chunk`, link directions, then
@@ -383,6 +405,10 @@ def _cell_block(
     bestp = np.empty(_CHUNK, dtype=np.int64)
     msk = np.empty((words, _CHUNK), dtype=np.uint64)
     qb = np.empty((_CHUNK, dof))
+    H = np.empty((max(n_links, 1), _CHUNK))
+    M = np.empty((max(n_links, 1), 3, _CHUNK))
+    LIM = np.empty(_CHUNK)
+    BW = np.empty((max(boxes.shape[0], 1), 6, _CHUNK))
     for L in range(n_links):
         A[L, :] = len2[L]
         IA[L, :] = inverse_or_zero(len2[L])
@@ -424,8 +450,8 @@ def _cell_block(
                 A[L, i] = aa
                 IA[L, i] = inverse_or_zero(aa)
         pair_chunk(
-            P, D, A, IA, radii, cap_pairs, pclass, class_rsum, box_pairs, boxes, BP, moving,
-            Q, bd2, bp2, best, bestp, msk,
+            P, D, A, IA, radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, BP,
+            moving, Q, bd2, bp2, best, bestp, msk, H, M, LIM, BW,
         )  # fmt: skip
         for i in range(m):
             hit = False
@@ -479,7 +505,7 @@ def check_cell(
             _cell_kernel(
                 q, data.rob_i, data.rob_f, data.mounts, data.body_i, data.body_f,
                 data.body_origin, data.cap_body, data.cap_ends, data.n_points, data.ends,
-                data.len2, data.radii, data.cap_pairs, data.pclass, data.class_rsum,
+                data.len2, data.radii, data.cap_pairs, data.pclass, data.class_rsum, data.plan,
                 data.box_pairs, data.boxes, data.moving, collide, mask, clear, pair, nonfinite,
             )  # fmt: skip
     finally:

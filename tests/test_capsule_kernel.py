@@ -5,8 +5,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from kinematics.capsule_kernel import check_capsules, paper_cell_inputs
+from kinematics.capsule_kernel import (
+    LEAD_PAIRS,
+    PLAN_ALWAYS,
+    PLAN_LEAD,
+    PLAN_MIN_N,
+    PLAN_TEST,
+    check_capsules,
+    paper_cell_inputs,
+    plan_pairs,
+)
 from kinematics.config import load_scene
 from kinematics.interference import check_batch, check_detail
 from kinematics.model import CellModel
@@ -139,3 +150,57 @@ def test_agrees_with_coal():
         assert (ours[i].min() <= 0) == res.collide[i] or abs(ours[i].min()) <= 1e-6
     assert bad == 0
     assert worst <= 1e-6, worst  # [m] coal's GJK tolerance
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    codes=st.lists(st.sampled_from([PLAN_TEST, PLAN_LEAD, PLAN_ALWAYS]), min_size=15, max_size=15),
+    spread=st.sampled_from([0.5, 2.0]),
+)
+def test_any_plan_gives_the_same_results(seed, codes, spread):
+    """The plan is speed only: any plan (lead pairs anywhere or none, tested pairs
+    anywhere) gives bit-identical results to computing every pair in every lane — pruning
+    never drops a colliding or the nearest pair."""
+    rng = np.random.default_rng(seed)
+    segs, radii, cap_pairs, box_pairs, boxes, poses = _random_cell(rng, 200, oriented=True)
+    segs *= spread  # spread 2: far-apart capsules, most pairs prunable
+    plan = np.array(codes, dtype=np.int8)
+    ref = check_capsules(segs, radii, cap_pairs, box_pairs, boxes, poses,
+                         plan=np.full(len(cap_pairs), PLAN_ALWAYS))  # fmt: skip
+    got = check_capsules(segs, radii, cap_pairs, box_pairs, boxes, poses, plan=plan)
+    np.testing.assert_array_equal(got.collide, ref.collide)
+    np.testing.assert_array_equal(got.clearance, ref.clearance)
+    np.testing.assert_array_equal(got.min_pair, ref.min_pair)
+    np.testing.assert_array_equal(got.mask, ref.mask)
+
+
+def test_plan_leads_with_the_most_frequent_nearest_pairs():
+    rng = np.random.default_rng(7)
+    segs, radii, cap_pairs, *_ = _random_cell(rng, PLAN_MIN_N, oriented=False)
+    segs[:, 3:, :, 0] += 5.0  # two groups of links 5 m apart: pairs across are never needed
+    clear = np.stack([naive.segment_segment(segs[:, a, 0], segs[:, a, 1], segs[:, b, 0],
+                                            segs[:, b, 1])[0] - radii[a] - radii[b]
+                      for a, b in cap_pairs], axis=1)  # fmt: skip
+    plan = plan_pairs(segs, radii, cap_pairs, clear)
+    counts = np.bincount(clear.argmin(axis=1), minlength=len(cap_pairs))
+    lead = np.flatnonzero(plan == PLAN_LEAD)
+    assert 0 < len(lead) <= LEAD_PAIRS
+    assert counts[lead].min() >= np.sort(counts)[::-1][len(lead) - 1]
+    across = (cap_pairs[:, 0] < 3) & (cap_pairs[:, 1] >= 3)
+    assert (plan[across] == PLAN_TEST).all()
+    # a large batch makes its own plan and still equals the every-pair result
+    big = check_capsules(segs, radii, cap_pairs)
+    every = check_capsules(segs, radii, cap_pairs, plan=np.full(len(cap_pairs), PLAN_ALWAYS))
+    np.testing.assert_array_equal(big.clearance, every.clearance)
+    np.testing.assert_array_equal(big.min_pair, every.min_pair)
+    np.testing.assert_array_equal(big.mask, every.mask)
+
+
+def test_bad_plan_is_refused():
+    rng = np.random.default_rng(8)
+    segs, radii, cap_pairs, *_ = _random_cell(rng, 10, oriented=False)
+    with pytest.raises(ValueError, match="plan"):
+        check_capsules(segs, radii, cap_pairs, plan=np.full(len(cap_pairs), 3))
+    with pytest.raises(ValueError, match="plan"):
+        check_capsules(segs, radii, cap_pairs, plan=np.zeros(2))
