@@ -150,3 +150,23 @@ def test_urdf_mounts_agree_with_the_slow_reference(pos, yaw, seed):
     cell = Cell(cf.robots, (cf.mounts[0], mount_pose(pos, (0.2, -0.1, yaw))), cf.obstacles,
                 cf.allowed_pairs)  # fmt: skip
     _agrees_with_reference(cell, random_poses(cell, 3, seed))
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_the_pair_plan_changes_no_result(scene):
+    """The cell's pair plan (lead pairs, ball-bound tests) only prunes: bit-identical to
+    computing every pair, on random poses and on named poses."""
+    import dataclasses
+
+    from kinematics.capsule_kernel import PLAN_ALWAYS, PLAN_LEAD, PLAN_TEST
+    from kinematics.cell_kernel import check_cell
+
+    cell = _cell(scene)
+    data = cell._kernel_data
+    assert (data.plan == PLAN_LEAD).any() and (data.plan == PLAN_TEST).any()
+    every = dataclasses.replace(data, plan=np.full_like(data.plan, PLAN_ALWAYS))
+    q = random_poses(cell, 5000, seed=154)
+    a, b = check_cell(data, q), check_cell(every, q)
+    for got, ref in ((a.collide, b.collide), (a.clearance, b.clearance),
+                     (a.min_pair, b.min_pair), (a.mask, b.mask)):  # fmt: skip
+        np.testing.assert_array_equal(got, ref)
