@@ -12,9 +12,11 @@ are numbered capsule pairs first, then box pairs. Distances are the exact ones o
 :mod:`kinematics.interference` inlines); a box pair is computed in the box's frame (the
 segment moved by the inverse pose).
 
-Layout and pruning are those of the fused kernel (chunks of 64 configurations that LLVM
-vectorises, radius-sum classes, box pairs skipped per chunk by a bounding-box bound, FMA
-contraction only); ``bench/interference.py`` measures both on the paper's cell in one run.
+Layout is that of the fused kernel (chunks of 64 configurations that LLVM vectorises,
+radius-sum classes, FMA contraction only); pruning goes further: lead pairs first, then a
+ball bound per chunk for the other capsule pairs (:func:`pair_chunk`, :func:`plan_pairs`),
+exact — the results are those of computing every pair. ``bench/interference.py`` measures
+both kernels on the paper's cell in one run.
 """
 
 from __future__ import annotations

@@ -19,9 +19,10 @@ pair loop :func:`kinematics.capsule_kernel.pair_chunk` — no per-pose Python an
 state. A new robot kind adds its code and a branch in :func:`_fk_chunk` here.
 
 Points of a robot are computed in its base frame and moved by its mount (skipped for the
-identity); the tripod's turntable pose is mount ∘ frame 1 (φ). Results are exact (no
-pruning that could change them: box pairs are skipped per chunk only when a bound proves
-they can neither collide nor be the minimum). :func:`check_cell` gives what
+identity); the tripod's turntable pose is mount ∘ frame 1 (φ). Results are exact: the
+pair loop skips a pair for a chunk only when a bound proves it can neither collide nor be
+the minimum there, following the cell's pair plan (``CellData.plan``, made once by
+:func:`pack_cell` from sample poses; speed only). :func:`check_cell` gives what
 :class:`~kinematics.capsule_kernel.CapsuleResult` holds; :func:`pair_details` every pair's
 clearance and closest points (one configuration at a time, no pruning).
 """
