@@ -2,16 +2,17 @@
 
 :func:`pack_cell` flattens a :class:`kinematics.cell.Cell` into arrays once — per robot its
 kind code, first joint column, first point row, first box, mount and the parameters of its
-kind; for URDF chains the body table of :class:`~kinematics.robots.urdf_chain.UrdfChain`
-(parent, joint origin, type, axis, joint column, mimic multiplier and offset) and the
-capsule ends in their bodies; the links as pairs of point rows; the pair table. The
+kind; for URDF chains the reduced body table of
+:meth:`~kinematics.robots.urdf_chain.UrdfChain.reduced_tables` (fixed joints merged, every
+joint axis turned to z: parent, joint origin, type, joint column, mimic multiplier and
+offset) and the capsule ends in their bodies; the links as pairs of point rows; the pair table. The
 kernel (:func:`check_cell`) then runs, per chunk of 64 configurations in a ``prange``
 block, every robot's forward kinematics with the formulas of its kind (the tripod's
 :func:`~kinematics.tripod.tripod_points_from_sincos` and
 :func:`~kinematics.tripod.to_frame0`, the planar arm's
 :func:`~kinematics.serial.planar_points_from_sincos` and
 :func:`~kinematics.serial.place_planar`, the URDF chain's
-:func:`~kinematics.robots.urdf_chain.motion` / ``compose`` / ``apply``; sin/cos from the
+:func:`~kinematics.robots.urdf_chain.compose` / ``turn_z`` / ``slide_z`` / ``apply``; sin/cos from the
 vectorisable :func:`kinematics.sincos.sincos`) straight into the chunk's scratch, then the
 pair loop :func:`kinematics.capsule_kernel.pair_chunk` — no per-pose Python and no
 (N, n_links, 2, 3) array. Nothing is generated per cell: the kernel is compiled once
@@ -44,7 +45,7 @@ from .capsule_kernel import (
     pair_chunk,
     radius_classes,
 )
-from .robots.urdf_chain import FIXED, REVOLUTE, apply, compose, motion, origin_tuple
+from .robots.urdf_chain import FIXED, REVOLUTE, apply, compose, origin_tuple, slide_z, turn_z
 from .segments import inverse_or_zero, segment_box, segment_segment
 from .serial import arm_angle, place_planar, planar_points_from_sincos
 from .sincos import sincos
@@ -70,9 +71,9 @@ class CellData:
     rob_i: np.ndarray  # (R, 9) int64: kind, q column, point row, box, bodies, capsules, ident
     rob_f: np.ndarray  # (R, 6) float64 kind parameters
     mounts: np.ndarray  # (R, 3, 4)
-    body_i: np.ndarray  # (NB, 3) int64: parent (global, -1 root), joint type, q column
-    body_f: np.ndarray  # (NB, 5) float64: axis (3), mimic multiplier, offset
-    body_origin: np.ndarray  # (NB, 3, 4)
+    body_i: np.ndarray  # (NB, 3) int64: parent (global, -1 the mount), joint type, q column
+    body_f: np.ndarray  # (NB, 2) float64: mimic multiplier, offset
+    body_origin: np.ndarray  # (NB, 3, 4) joint frames, z the joint axis (reduced_tables)
     cap_body: np.ndarray  # (NC,) int64 global body of each URDF capsule
     cap_ends: np.ndarray  # (NC, 2, 3) capsule ends in the body frame
     ends: np.ndarray  # (L, 2) int64 point rows of each link's segment
@@ -133,15 +134,16 @@ def pack_cell(cell: Cell) -> CellData:
             row = [kind, qcol, pt, -1, nb, nb, nc, nc, ident]
         elif isinstance(r, UrdfChain):
             kind = KIND_URDF
-            n_b, n_c = len(r.body_names), len(r.capsules)
+            red = r.reduced_tables()
+            n_b, n_c = len(red.parent), len(r.capsules)
             n_pts = 2 * n_c
-            par = np.where(r.parent >= 0, r.parent + nb, -1)
-            qc = np.where(r.qidx >= 0, r.qidx + qcol, -1)
-            body_i.append(np.stack([par, r.jtype, qc], axis=1))
-            body_f.append(np.concatenate([r.axis, r.mult[:, None], r.offset[:, None]], axis=1))
-            body_o.append(r.origin)
-            cap_body.append(r.cap_body + nb)
-            cap_ends.append(r.cap_ends)
+            par = np.where(red.parent >= 0, red.parent + nb, -1)
+            qc = np.where(red.qidx >= 0, red.qidx + qcol, -1)
+            body_i.append(np.stack([par, red.jtype, qc], axis=1))
+            body_f.append(np.stack([red.mult, red.offset], axis=1))
+            body_o.append(red.origin)
+            cap_body.append(red.cap_body + nb)
+            cap_ends.append(red.cap_ends)
             ends.append(pt + np.arange(2 * n_c).reshape(n_c, 2))
             len2.append(np.sum((r.cap_ends[:, 1] - r.cap_ends[:, 0]) ** 2, axis=1))
             row = [kind, qcol, pt, -1, nb, nb + n_b, nc, nc + n_c, ident]
@@ -169,7 +171,7 @@ def pack_cell(cell: Cell) -> CellData:
         rob_f=np.ascontiguousarray(rob_f, dtype=np.float64),
         mounts=np.ascontiguousarray(cell.mounts, dtype=np.float64),
         body_i=arr(body_i, (0, 3), np.int64),
-        body_f=arr(body_f, (0, 5), np.float64),
+        body_f=arr(body_f, (0, 2), np.float64),
         body_origin=arr(body_o, (0, 3, 4), np.float64),
         cap_body=arr(cap_body, (0,), np.int64),
         cap_ends=arr(cap_ends, (0, 2, 3), np.float64),
@@ -290,30 +292,26 @@ def _fk_chunk(
                 _put(PT, pt + 2, i, sp[2])
                 _put(PT, pt + 3, i, sp[3])
             n_pts = 4
-        else:  # KIND_URDF: W_body = mount · W_parent · O · M(q); the mount is the root's parent
+        else:  # KIND_URDF, reduced tables: W_body = W_parent · O · (Rz(v) or Tz(v)), W_-1 the mount
             for b in range(rob_i[r, R_BODY0], rob_i[r, R_BODY1]):
                 par = body_i[b, 0]
                 jt = body_i[b, 1]
                 col = body_i[b, 2]
                 o = origin_tuple(body_origin, b)
-                ax, ay, az = body_f[b, 0], body_f[b, 1], body_f[b, 2]
-                mu, of = body_f[b, 3], body_f[b, 4]
+                mo = compose(mt, o)  # W_parent · O of a child of the mount: once per chunk
+                mu, of = body_f[b, 0], body_f[b, 1]
                 if jt == FIXED:
                     for i in range(m):
-                        base = mt if par < 0 else _frame(W, par, i)
-                        _store(W, b, i, compose(base, o))
+                        _store(W, b, i, mo if par < 0 else compose(_frame(W, par, i), o))
                 elif jt == REVOLUTE:
                     for i in range(m):
                         sn, cs = sincos(mu * src[i, col] + of)
-                        base = mt if par < 0 else _frame(W, par, i)
-                        w = compose(o, motion(cs, sn, 0.0, ax, ay, az))
-                        _store(W, b, i, compose(base, w))
+                        base = mo if par < 0 else compose(_frame(W, par, i), o)
+                        _store(W, b, i, turn_z(base, cs, sn))
                 else:  # PRISMATIC
                     for i in range(m):
-                        d = mu * src[i, col] + of
-                        base = mt if par < 0 else _frame(W, par, i)
-                        w = compose(o, motion(1.0, 0.0, d, ax, ay, az))
-                        _store(W, b, i, compose(base, w))
+                        base = mo if par < 0 else compose(_frame(W, par, i), o)
+                        _store(W, b, i, slide_z(base, mu * src[i, col] + of))
             k = pt
             for c in range(rob_i[r, R_CAP0], rob_i[r, R_CAP1]):
                 b = cap_body[c]

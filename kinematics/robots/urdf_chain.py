@@ -139,6 +139,27 @@ def apply(a, x, y, z):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def turn_z(a, c, s):
+    """a · Rz for the rotation about z of cosine c, sine s (a 12-tuple): only the first
+    two columns of a's rotation change (the joints of :meth:`UrdfChain.reduced_tables`)."""
+    return (
+        a[0] * c + a[1] * s, a[1] * c - a[0] * s, a[2],
+        a[3] * c + a[4] * s, a[4] * c - a[3] * s, a[5],
+        a[6] * c + a[7] * s, a[7] * c - a[6] * s, a[8],
+        a[9], a[10], a[11],
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def slide_z(a, d):
+    """a · (translation d along z) (a 12-tuple): d times a's third column added to its t."""
+    return (
+        a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8],
+        a[9] + d * a[2], a[10] + d * a[5], a[11] + d * a[8],
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def origin_tuple(origin, k):
     """Row k of an (n, 3, 4) array of transforms as a 12-tuple."""
     o = origin[k]
@@ -191,6 +212,37 @@ class LinkCapsule:
     capsule: Capsule
     source: str  # "declared" | "sphere" | "cylinder" | "fitted"
     gap: float
+
+
+@dataclass(frozen=True)
+class ReducedChain:
+    """The body table of :meth:`UrdfChain.reduced_tables`: moving joints only, each about
+    (revolute) or along (prismatic) z of its joint frame. Per reduced body k, depth-first
+    (parent < k): W_k = W_parent · origin · Rz(v) or · Tz(v), v = mult · q[qidx] + offset;
+    W_-1 is the base frame. A FIXED body (parent -1, origin the identity) carries the
+    capsules fixed to the base."""
+
+    parent: np.ndarray  # (NR,) int64 reduced parent, -1: the base frame
+    origin: np.ndarray  # (NR, 3, 4) joint frame in the parent's frame, its z the joint axis
+    jtype: np.ndarray  # (NR,) int64 REVOLUTE / PRISMATIC (FIXED: the base body)
+    qidx: np.ndarray  # (NR,) int64 column of q (-1: the base body)
+    mult: np.ndarray  # (NR,) mimic multiplier
+    offset: np.ndarray  # (NR,) mimic offset [rad or m]
+    cap_body: np.ndarray  # (n_links,) int64 reduced body of each capsule
+    cap_ends: np.ndarray  # (n_links, 2, 3) capsule axis ends in that body's frame [m]
+
+
+def _z_to(u: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) with A·z = u (u unit): columns (a, u × a, u), a ⊥ u; a signed
+    permutation (exact) when u is a coordinate axis."""
+    h = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    a = h - (h @ u) * u
+    a /= np.linalg.norm(a)
+    return np.stack([a, np.cross(u, a), u], axis=1)
+
+
+def _to44(t34: np.ndarray) -> np.ndarray:
+    return np.vstack([t34, [0.0, 0.0, 0.0, 1.0]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -259,6 +311,65 @@ class UrdfChain:
         out = np.empty((f.shape[0], len(self.capsules), 2, 3))
         _segments_kernel(f, self.cap_body, self.cap_ends, out)
         return out
+
+    def reduced_tables(self) -> ReducedChain:
+        """The same kinematics with fewer, simpler steps (:class:`ReducedChain`), for the
+        fused cell kernel (:mod:`kinematics.cell_kernel`); frames of the kept bodies and
+        capsule ends equal :meth:`link_segments`' to rounding.
+
+        A fixed joint merges its body into its parent's reduced body (its origin composes
+        into its children's origins and its capsule ends; fixed bodies from the root into
+        the base frame). A moving joint's axis u is turned to z: with a rotation A,
+        A·z = u, M_u(v) = A·M_z(v)·Aᵀ, so the reduced origin is O·A and Aᵀ composes into
+        the children's origins and the capsule ends. Bodies left with neither capsules nor
+        kept children are dropped."""
+        nb = len(self.parent)
+        rep = np.full(nb, -1, dtype=np.int64)  # reduced body carrying each body (-1: base)
+        in_rep = np.empty((nb, 4, 4))  # each body's frame in its reduced body's frame
+        parent, origin, jtype, qidx, mult, offset = [], [], [], [], [], []
+        for b in range(nb):
+            p = int(self.parent[b])
+            up, t = (-1, np.eye(4)) if p < 0 else (int(rep[p]), in_rep[p])
+            o = t @ _to44(self.origin[b])
+            if self.jtype[b] == FIXED:
+                rep[b], in_rep[b] = up, o
+                continue
+            a = np.eye(4)
+            a[:3, :3] = _z_to(self.axis[b])
+            parent.append(up)
+            origin.append((o @ a)[:3])
+            jtype.append(int(self.jtype[b]))
+            qidx.append(int(self.qidx[b]))
+            mult.append(float(self.mult[b]))
+            offset.append(float(self.offset[b]))
+            rep[b], in_rep[b] = len(parent) - 1, a.T
+        cap_body = rep[self.cap_body]
+        homog = np.concatenate([self.cap_ends, np.ones((*self.cap_ends.shape[:2], 1))], axis=2)
+        cap_ends = np.einsum("cij,cej->cei", in_rep[self.cap_body][:, :3], homog)
+        if (cap_body < 0).any():  # capsules fixed to the base: a FIXED body at the mount
+            parent = [-1] + [k + 1 if k >= 0 else -1 for k in parent]
+            origin = [np.eye(4)[:3], *origin]
+            jtype, qidx = [FIXED, *jtype], [-1, *qidx]
+            mult, offset = [1.0, *mult], [0.0, *offset]
+            cap_body = np.where(cap_body < 0, 0, cap_body + 1)
+        keep = np.zeros(len(parent), dtype=bool)
+        keep[cap_body] = True
+        for k in range(len(parent) - 1, -1, -1):
+            if keep[k] and parent[k] >= 0:
+                keep[parent[k]] = True
+        new = np.cumsum(keep) - 1
+        idx = np.flatnonzero(keep)
+        par = np.array(parent, dtype=np.int64)[idx]
+        return ReducedChain(
+            parent=np.where(par >= 0, new[np.maximum(par, 0)], -1).astype(np.int64),
+            origin=np.ascontiguousarray(np.array(origin).reshape(-1, 3, 4)[idx]),
+            jtype=np.array(jtype, dtype=np.int64)[idx],
+            qidx=np.array(qidx, dtype=np.int64)[idx],
+            mult=np.array(mult, dtype=np.float64)[idx],
+            offset=np.array(offset, dtype=np.float64)[idx],
+            cap_body=new[cap_body].astype(np.int64),
+            cap_ends=np.ascontiguousarray(cap_ends),
+        )
 
     def motion_weights(self, common: Collection[str] = ()) -> np.ndarray:
         """(n_links, dof) [m per rad or m]: bound on how far any point of each link's capsule
