@@ -5,19 +5,19 @@ kind code, first joint column, first point row, first box, mount and the paramet
 kind; for URDF chains the reduced body table of
 :meth:`~kinematics.robots.urdf_chain.UrdfChain.reduced_tables` (fixed joints merged, every
 joint axis turned to z: parent, joint origin, type, joint column, mimic multiplier and
-offset) and the capsule ends in their bodies; the links as pairs of point rows; the pair table. The
-kernel (:func:`check_cell`) then runs, per chunk of 64 configurations in a ``prange``
-block, every robot's forward kinematics with the formulas of its kind (the tripod's
-:func:`~kinematics.tripod.tripod_points_from_sincos` and
+offset) and the capsule ends in their bodies; the links as pairs of point rows; the pair
+table. The kernel (:func:`check_cell`) then runs, per chunk of 64 configurations in a
+``prange`` block, every robot's forward kinematics with the formulas of its kind (the
+tripod's :func:`~kinematics.tripod.tripod_points_from_sincos` and
 :func:`~kinematics.tripod.to_frame0`, the planar arm's
 :func:`~kinematics.serial.planar_points_from_sincos` and
 :func:`~kinematics.serial.place_planar`, the URDF chain's
-:func:`~kinematics.robots.urdf_chain.compose` / ``turn_z`` / ``slide_z`` / ``apply``; sin/cos from the
-vectorisable :func:`kinematics.sincos.sincos`) straight into the chunk's scratch, then the
-pair loop :func:`kinematics.capsule_kernel.pair_chunk` — no per-pose Python and no
-(N, n_links, 2, 3) array. Nothing is generated per cell: the kernel is compiled once
-(``cache=True``) for every cell, so it does not depend on import order or on the cache's
-state. A new robot kind adds its code and a branch in :func:`_fk_chunk` here.
+:func:`~kinematics.robots.urdf_chain.compose` / ``turn_z`` / ``slide_z`` / ``apply``;
+sin/cos from the vectorisable :func:`kinematics.sincos.sincos`) straight into the chunk's
+scratch, then the pair loop :func:`kinematics.capsule_kernel.pair_chunk` — no per-pose
+Python and no (N, n_links, 2, 3) array. Nothing is generated per cell: the kernel is
+compiled once (``cache=True``) for every cell, so it does not depend on import order or on
+the cache's state. A new robot kind adds its code and a branch in :func:`_fk_chunk` here.
 
 Points of a robot are computed in its base frame and moved by its mount (skipped for the
 identity); the tripod's turntable pose is mount ∘ frame 1 (φ). Results are exact (no
