@@ -28,7 +28,7 @@ from kinematics.robots.capsule_fit import (
     max_distance_to_triangles,
 )
 from tests import naive_urdf as nv
-from tests.urdf_fixtures import needs_robots, panda, robot_cache, ur5  # noqa: F401
+from tests.urdf_fixtures import needs_robots, panda, random_chains, robot_cache, ur5  # noqa: F401
 
 
 def _random_q(chain, n, seed):
@@ -374,6 +374,68 @@ def test_fk_against_pinocchio(robot, request):  # noqa: F811
     err_rot = np.abs(ours[..., :3] - ref[..., :3]).max()
     assert err_origin <= 1e-9, err_origin  # [m], every link frame origin
     assert err_rot <= 1e-9, err_rot
+
+
+# ----------------------------------------------------------------------------------------
+# reduced tables (fixed joints merged, axes turned to z) against the chain's own FK
+
+
+def _reduced_segments(red: uc.ReducedChain, q: np.ndarray) -> np.ndarray:
+    """Capsule segments (N, n_links, 2, 3) from the reduced table, plain numpy 4x4."""
+    n = len(q)
+    w = np.empty((len(red.parent), n, 4, 4))
+    for k in range(len(red.parent)):
+        v = red.mult[k] * q[:, red.qidx[k]] + red.offset[k] if red.qidx[k] >= 0 else np.zeros(n)
+        m = np.tile(np.eye(4), (n, 1, 1))
+        if red.jtype[k] == uc.REVOLUTE:
+            m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1] = (
+                np.cos(v),
+                -np.sin(v),
+                np.sin(v),
+                np.cos(v),
+            )
+        elif red.jtype[k] == uc.PRISMATIC:
+            m[:, 2, 3] = v
+        o = np.vstack([red.origin[k], [0, 0, 0, 1]])
+        base = np.eye(4) if red.parent[k] < 0 else w[red.parent[k]]
+        w[k] = base @ o @ m
+    ends = np.concatenate([red.cap_ends, np.ones((*red.cap_ends.shape[:2], 1))], axis=2)
+    return np.einsum("cnij,cej->ncei", w[red.cap_body][..., :3, :], ends)
+
+
+def _check_reduced(chain: uc.UrdfChain, q: np.ndarray) -> uc.ReducedChain:
+    red = chain.reduced_tables()
+    nr = len(red.parent)
+    assert (red.parent < np.arange(nr)).all()  # depth-first: parents first
+    fixed = red.jtype == uc.FIXED
+    assert (red.parent[fixed] == -1).all() and (red.qidx[fixed] == -1).all()
+    assert fixed.sum() <= 1 and (red.qidx[~fixed] >= 0).all()
+    assert nr <= int((chain.jtype != uc.FIXED).sum()) + 1
+    used = set(red.cap_body.tolist()) | set(red.parent[red.parent >= 0].tolist())
+    assert used == set(range(nr))  # nothing kept without capsules or children
+    err = np.abs(_reduced_segments(red, q) - chain.link_segments(q)).max(initial=0.0)
+    assert err <= 1e-12, err
+    return red
+
+
+@settings(max_examples=60, deadline=None)
+@given(chain=random_chains())
+def test_reduced_tables_of_random_chains(chain):
+    _check_reduced(chain, _random_q(chain, 2000, 5))
+
+
+def test_reduced_tables_of_the_tree(tree):
+    red = _check_reduced(tree, _random_q(tree, 10_000, 6))
+    assert len(red.parent) == 5  # base, spin, slide, hinge, copy; the weld merged into ball
+
+
+@needs_robots
+def test_reduced_tables_of_shipped_robots(ur5, panda):  # noqa: F811
+    red = _check_reduced(ur5, _random_q(ur5, 10_000, 7))
+    assert red.jtype.tolist() == [uc.FIXED] + [uc.REVOLUTE] * 6  # 11 bodies -> 7
+    red = _check_reduced(panda, _random_q(panda, 10_000, 8))
+    assert len(red.parent) < len(panda.body_names)
+    assert (red.jtype == uc.PRISMATIC).sum() == 2  # the fingers, one a mimic
 
 
 @needs_robots
