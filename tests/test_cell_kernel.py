@@ -18,7 +18,7 @@ from kinematics.params import Box
 from kinematics.scene_file import load_cell
 from tests.coal_oracle import random_poses
 from tests.naive_cell import pair_clearances_one
-from tests.urdf_fixtures import have_robots
+from tests.urdf_fixtures import have_robots, random_chains
 
 SCENES = sorted(p.stem for p in (ASSETS / "scenes").glob("*.toml"))
 TOL = 1e-9  # [m] kernel vs numpy reference (different rounding of the same geometry)
@@ -150,3 +150,25 @@ def test_urdf_mounts_agree_with_the_slow_reference(pos, yaw, seed):
     cell = Cell(cf.robots, (cf.mounts[0], mount_pose(pos, (0.2, -0.1, yaw))), cf.obstacles,
                 cf.allowed_pairs)  # fmt: skip
     _agrees_with_reference(cell, random_poses(cell, 3, seed))
+
+
+@settings(max_examples=40, deadline=None)
+@given(chain=random_chains(), pos=st.tuples(*[st.floats(-1.0, 1.0)] * 3),
+       rpy=st.tuples(*[st.floats(-3.2, 3.2)] * 3), seed=st.integers(0, 2**31))  # fmt: skip
+def test_reduced_urdf_tables_give_the_chains_segments(chain, pos, rpy, seed):
+    """The kernel runs the reduced tables (fixed joints merged, axes turned to z): its
+    segments equal the chain's own FK, mounted, beside the paper's tripod."""
+    tripod = Cell.from_scene(load_scene()).robots[0]
+    cell = Cell((tripod, chain), (mount_pose((0.1, -0.2, 0.05), (0.3, 0.0, -0.7)),
+                                  mount_pose(pos, rpy)))  # fmt: skip
+    q = random_poses(cell, 300, seed)
+    np.testing.assert_allclose(_segments(cell, q), cell.link_segments(q), rtol=0, atol=1e-12)
+    res, per_pair = cell.check(q), cell.pair_clearances(q)
+    np.testing.assert_allclose(res.clearance, per_pair.min(axis=1), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("scene", ["tripod_ur5", "two_pandas"])
+def test_urdf_scenes_segments_on_many_poses(scene):
+    cell = _cell(scene)
+    q = random_poses(cell, 10_000, seed=155)
+    np.testing.assert_allclose(_segments(cell, q), cell.link_segments(q), rtol=0, atol=1e-12)
