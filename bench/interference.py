@@ -23,7 +23,8 @@ Coal runs in worker processes (spawned, one per core). Nothing here asserts on t
   * the any-cell kernel (``kinematics.cell_kernel`` behind ``Cell.check``: forward
     kinematics fused into the pair loop, every cell) on the paper cell side by side with
     ``check_batch`` on the same configurations (repeats interleaved), and on the shipped
-    scenes tripod_ur5 and two_pandas (needs ``.[robots]``), 1 thread and all threads.
+    scenes tripod_ur5 and two_pandas (needs ``.[robots]``), 1 thread and all threads; their
+    URDF chains run as ``UrdfChain.reduced_tables()`` (fixed joints merged, axes turned to z).
 
     python bench/interference.py [--n 2000000] [--coal-n 1000000] [--seed 0] [--quick]
     python bench/interference.py --cells-only [--cell-n 1000000]   # the any-cell rows only
