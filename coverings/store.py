@@ -52,12 +52,19 @@ SCHEMA_VERSION = 2
 ALGORITHM_VERSION = 9
 
 #: Every layer the tool computes: name -> (frame, scene parameter groups it depends on).
+#: Every tripod layer depends on the turntable: the link check at the lattice nodes includes
+#: the link–plate pairs (``CellModel.from_scene(scene, pairs="tripod")``), so a node whose
+#: platform edge or tool axis touches the plate leaves the certain workspace and area for
+#: ``tripod_link_collisions`` (at the paper's parameters every colliding node is a plate
+#: contact), and the certified possible area leaves out the cells proven to put a platform
+#: joint on the plate (:func:`coverings.workspace.certified_tripod_area`); the swept layers
+#: move those sets. The serial layers never read the turntable (the arm's plane coverings).
 LAYERS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "tripod_workspace": ("frame1", ("tripod", "covering")),
-    "tripod_area": ("frame1", ("tripod", "covering")),
-    "tripod_link_collisions": ("frame1", ("tripod", "covering")),
-    "tripod_workspace_swept": ("frame0", ("tripod", "covering")),
-    "tripod_area_swept": ("frame0", ("tripod", "covering")),
+    "tripod_workspace": ("frame1", ("tripod", "turntable", "covering")),
+    "tripod_area": ("frame1", ("tripod", "turntable", "covering")),
+    "tripod_link_collisions": ("frame1", ("tripod", "turntable", "covering")),
+    "tripod_workspace_swept": ("frame0", ("tripod", "turntable", "covering")),
+    "tripod_area_swept": ("frame0", ("tripod", "turntable", "covering")),
     "serial_workspace": ("serial", ("serial", "covering")),
     "serial_area": ("serial", ("serial", "covering")),
 }

@@ -532,3 +532,38 @@ def test_tripod_area_cache_tells_turntables_apart(tripod_arm):
     tb = tripod_area(other, 0, delta=AREA_DELTA)
     assert tb.source != "computed earlier in this run"
     assert tb.area.count >= ta.area.count  # a smaller plate blocks no more configurations
+
+
+def test_paper_tripod_never_reuses_a_layer_of_another_turntable(tmp_path, monkeypatch):
+    """The paper's tripod takes the paper scene's ``tripod_area_swept`` from ``layers_dir``
+    only when it was computed for the same tripod *and turntable*: a file written for the
+    paper's tripod on another plate (here 200 mm thick) is stale, not reused. (The paper
+    scene is taken at δ = 40 mm, so that its layers compute in a second.)"""
+    import dataclasses
+
+    import kinematics.config
+    from coverings.layers import compute_layers
+    from coverings.store import layer_path, save_layer
+    from kinematics.robots.tripod import TripodRobot
+
+    paper = kinematics.config.load_scene()
+    paper = dataclasses.replace(paper, covering=dataclasses.replace(paper.covering,
+                                                                    delta=AREA_DELTA))  # fmt: skip
+    monkeypatch.setattr(kinematics.config, "load_scene", lambda *a, **k: paper)
+    other = dataclasses.replace(
+        paper, turntable=dataclasses.replace(paper.turntable, thickness=0.2)
+    )
+    lay = compute_layers(other, ["tripod_area_swept"])["tripod_area_swept"]
+    path = layer_path(other, "tripod_area_swept", tmp_path)
+    save_layer(lay, path, other)
+    mounts = (mount_pose([0, 0, 0], [0, 0, 0]), mount_pose([3.0, 0, 0], [0, 0, 0.5]))
+    cell = Cell((TripodRobot("tripod", paper.tripod, paper.turntable), _narrow_arm()), mounts)
+    got = tripod_area(cell, 0, tmp_path, delta=AREA_DELTA)
+    assert got.source != str(path) and "computed" in got.source
+    # the paper's plate blocks fewer configurations than the thick one: its own, larger area
+    own = compute_layers(dataclasses.replace(other, turntable=paper.turntable),
+                         ["tripod_area_swept"])["tripod_area_swept"].possible  # fmt: skip
+    assert got.area == own and own.count > lay.possible.count
+    # the same tripod on that other plate: not the paper's layer either (its own computation)
+    moved = Cell((TripodRobot("tripod", paper.tripod, other.turntable), _narrow_arm()), mounts)
+    assert tripod_area(moved, 0, tmp_path, delta=AREA_DELTA).source != str(path)

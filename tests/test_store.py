@@ -271,6 +271,56 @@ def test_stale_intact_files_still_say_stale(saved, scene, workdir):
         store.ALGORITHM_VERSION = old
 
 
+#: Turntables other than the paper's (900 × 900 × 40 mm under the base): the plate moved out
+#: from under the tripod (no link–plate contact left) and a small thick one.
+OTHER_TURNTABLES = ({"centre_x": 3.0}, {"size_x": 0.05, "size_y": 0.05, "thickness": 0.2})
+
+
+@pytest.fixture(scope="module")
+def turntable_layers(scene):
+    """Every layer computed at δ = 40 mm with the paper's turntable and with each of
+    :data:`OTHER_TURNTABLES`: [(scene, {name: Layer})]."""
+    from coverings.layers import compute_layers
+
+    coarse = dataclasses.replace(scene, covering=dataclasses.replace(scene.covering, delta=0.04))
+    out = []
+    for change in ({}, *OTHER_TURNTABLES):
+        sc = dataclasses.replace(coarse, turntable=dataclasses.replace(scene.turntable, **change))
+        out.append((sc, compute_layers(sc)))
+    return out
+
+
+def test_layers_list_the_turntable_exactly_when_their_voxels_depend_on_it(turntable_layers):
+    """A layer whose voxels change with the turntable must hash it (else a file computed for
+    another plate loads as current); one that never changes need not."""
+    (_, base), *others = turntable_layers
+    for name, lay in base.items():
+        differs = any(
+            (o[name].inner, o[name].boundary) != (lay.inner, lay.boundary) for _, o in others
+        )
+        assert differs == ("turntable" in LAYERS[name][1]), name
+    assert {n for n in LAYERS if "turntable" in LAYERS[n][1]} == {
+        n for n in LAYERS if n.startswith("tripod")
+    }
+    # the plate moved away removes every link–plate contact of the paper's tripod
+    assert base["tripod_link_collisions"].inner.count > 0
+    assert others[0][1]["tripod_link_collisions"].inner.count == 0
+
+
+def test_a_layer_of_another_turntable_is_stale(turntable_layers, workdir):
+    (sc, base), (other, _), _ = turntable_layers
+    d = workdir / "turntable"
+    for name, lay in base.items():
+        save_layer(lay, layer_path(sc, name, d), sc)
+    layers, problems = load_layers(sc, d)
+    assert not problems and set(layers) == set(LAYERS)
+    layers, problems = load_layers(other, d)
+    assert set(problems) == {n for n in LAYERS if n.startswith("tripod")}
+    assert set(layers) == {"serial_workspace", "serial_area"}
+    for msg in problems.values():
+        assert "stale" in msg and "tripod/turntable/covering" in msg
+
+
 def test_a_file_under_another_layers_name_is_refused(scene, workdir):
     d = workdir / "misplaced"
     save_layer(small_layer("tripod_area"), layer_path(scene, "tripod_workspace", d), scene)
