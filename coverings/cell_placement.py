@@ -390,43 +390,76 @@ _MEMO: dict[str, VoxelSet] = {}  # URDF areas computed in this process, by optio
 
 def urdf_area(cell: Cell, index: int, *, delta: float, budget: int, cache: Path | None,
               write: bool = True) -> RobotArea:  # fmt: skip
-    """A URDF robot's possible area from the ``urdf-covering`` cache in ``cache`` when its
-    hash matches, else computed (:func:`coverings.urdf_layers.urdf_layers`, once per process
-    for equal chains) and written there."""
+    """A URDF robot's possible area: from the ``urdf-covering`` layer
+    ``<robot>_area_possible.npz`` in ``cache`` when it was built for this chain at these
+    options (δ, budget) or finer ones (δ and target no larger, budget no smaller: a finer
+    possible set is still an outer set), else from the placement's own file
+    ``<robot>_area_possible-<hash>.npz`` keyed by these options, else computed
+    (:func:`coverings.urdf_layers.urdf_layers`, once per process for equal chains). A computed
+    area is written as the ``urdf-covering`` layers only when none of those files exists,
+    else to its own keyed file: a placement never replaces a layer it did not compute."""
     from kinematics.robots.urdf_chain import UrdfChain
 
-    from .npz_file import CoveringFileError
-    from .urdf_layers import options_hash, save_urdf_layers, urdf_layers
+    from .urdf_layers import KINDS, options_hash, save_urdf_layers, urdf_layers
 
     chain = cell.robots[index]
     if not isinstance(chain, UrdfChain):
         raise ConfigError(f"robots[{chain.name}]: not a URDF robot")
     key = options_hash(chain, delta, budget=budget)
     area, source = _MEMO.get(key), "computed earlier in this run"
+    own = None if cache is None else Path(cache) / f"{chain.name}_area_possible-{key[:16]}.npz"
     if area is None and cache is not None:
-        p = Path(cache) / f"{chain.name}_area_possible.npz"
-        try:
-            vox, meta = VoxelSet.load(p, return_metadata=True)  # type: ignore[misc]
-            if meta.get("hash") == key:
-                area, source = vox, str(p)
-            else:
-                log.info("%s: stale (hash differs); recomputing", p)
-        except CoveringFileError as exc:
-            log.info("%s", exc)
+        area, source = _stored_urdf_area(chain, Path(cache), own, key, delta, budget)
     if area is None:
         t0 = time.perf_counter()
         lay = urdf_layers(chain, delta, budget=budget)
         area = lay.area_possible
         source = f"computed in {time.perf_counter() - t0:.1f} s (δ = {delta * 1e3:g} mm)"
-        if cache is not None and write:
+        if cache is not None and own is not None and write:
+            names = [Path(cache) / f"{chain.name}_{kind}.npz" for kind in KINDS]
             try:
-                save_urdf_layers(chain, lay, cache)
-                source += f", written to {cache}"
+                if not any(n.exists() for n in names):
+                    save_urdf_layers(chain, lay, cache)
+                    source += f", written to {cache}"
+                else:  # another layer is there (other options or chain, or damaged): kept
+                    own.parent.mkdir(parents=True, exist_ok=True)
+                    area.save(own, robot=lay.robot, kind="area_possible", hash=key,
+                              tool=lay.tool, target=lay.target, stats=lay.stats)  # fmt: skip
+                    source += f", written to {own} (beside {names[2].name}, left as it was)"
             except OSError as exc:  # a read-only cache: the result stands, only not kept
                 log.warning("URDF layers not written to %s: %s", cache, exc)
                 source += f", not written ({exc.strerror or exc})"
     _MEMO[key] = area
     return urdf_area_from(cell, index, area, source)
+
+
+def _stored_urdf_area(chain, cache: Path, own: Path | None, key: str, delta: float,
+                      budget: int) -> tuple[VoxelSet | None, str]:  # fmt: skip
+    """(area, source) of :func:`urdf_area` from the files in ``cache``, or (None, "")."""
+    from .npz_file import CoveringFileError
+    from .urdf_layers import saved_options
+
+    layer = cache / f"{chain.name}_area_possible.npz"
+    for p in (layer, own):
+        if p is None or not p.exists():
+            continue
+        try:
+            vox, meta = VoxelSet.load(p, return_metadata=True)  # type: ignore[misc]
+        except CoveringFileError as exc:
+            log.info("%s", exc)
+            continue
+        if meta.get("hash") == key and meta.get("kind", "area_possible") == "area_possible":
+            return vox, str(p)
+        opts = saved_options(chain, vox.delta, meta) if p == layer else None
+        if (opts is not None and meta.get("kind") == "area_possible"
+                and opts["delta"] <= delta and opts["target"] <= 2.0 * delta
+                and opts["budget"] >= budget):  # fmt: skip
+            return vox, (
+                f"{p} (finer layer reused: δ = {opts['delta'] * 1e3:g} mm, budget "
+                f"{opts['budget']}, for δ = {delta * 1e3:g} mm, budget {budget})"
+            )
+        log.info("%s: other options or chain (hash differs); not used", p)
+    return None, ""
 
 
 def urdf_area_from(cell: Cell, index: int, area: VoxelSet, source: str) -> RobotArea:

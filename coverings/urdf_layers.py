@@ -541,6 +541,29 @@ def layers_hash(chain: UrdfChain, lay: UrdfLayers) -> str:
                         seed=st["seed"])  # fmt: skip
 
 
+def saved_options(chain: UrdfChain, delta: float, meta: dict[str, Any]) -> dict[str, Any] | None:
+    """The options (δ [m], target [m], tool, budget, ...) a set written by
+    :func:`save_urdf_layers` was built with (its δ and ``VoxelSet.load`` metadata ``meta``)
+    when they give back its recorded hash for ``chain`` — a layer of this very chain by this
+    algorithm —, else None (another chain, another algorithm, or metadata not ours)."""
+    st: Any = meta.get("stats")
+    try:
+        opts: dict[str, Any] = {
+            "target": float(meta["target"]),
+            "tool": str(meta["tool"]),
+            "budget": int(st["budget"]),
+            "revolve": bool(st["revolve"]),
+            "centred": bool(st.get("centred", False)),
+            "n_random": int(st["n_random"]),
+            "n_area_configs": int(st["n_area_configs"]),
+            "seed": int(st["seed"]),
+        }
+        key = options_hash(chain, float(delta), **opts)
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return None
+    return {"delta": float(delta), **opts} if key == meta.get("hash") else None
+
+
 def save_urdf_layers(chain: UrdfChain, lay: UrdfLayers, directory: str | Path) -> list[Path]:
     """Write the four sets as ``<robot>_<kind>.npz`` (kinds :data:`KINDS`) in ``directory``,
     each with the robot, :func:`layers_hash`, δ and the stats in its metadata (the witnesses

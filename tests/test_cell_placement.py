@@ -567,3 +567,46 @@ def test_paper_tripod_never_reuses_a_layer_of_another_turntable(tmp_path, monkey
     # the same tripod on that other plate: not the paper's layer either (its own computation)
     moved = Cell((TripodRobot("tripod", paper.tripod, other.turntable), _narrow_arm()), mounts)
     assert tripod_area(moved, 0, tmp_path, delta=AREA_DELTA).source != str(path)
+
+
+def test_placement_never_replaces_a_finer_urdf_layer(tmp_path, monkeypatch):
+    """`urdf-covering` layers at finer options than a placement's survive it untouched and are
+    reused (a finer possible set is still an outer set), which the evidence says; a placement
+    at options they do not cover writes its own keyed file beside them and reads it back."""
+    import coverings.cell_placement as cpm
+    from coverings.urdf_layers import KINDS, save_urdf_layers, saved_options, urdf_layers
+    from kinematics.scene_file import load_cell
+
+    cell = load_cell(f"{SCENES}/tripod_ur5.toml").cell
+    i = [r.name for r in cell.robots].index("ur5")
+    chain = cell.robots[i]
+    fine = urdf_layers(chain, 0.08, budget=3000, n_random=2000, n_area_configs=500)
+    save_urdf_layers(chain, fine, tmp_path)
+    files = [tmp_path / f"ur5_{k}.npz" for k in KINDS]
+    before = [p.read_bytes() for p in files]
+    # the command line: δ 100 mm, 2000 boxes — the 80 mm / 3000-box layer is finer
+    r = _cli(f"{SCENES}/tripod_ur5.toml", "--json", "--urdf-delta-mm", "100", "--urdf-budget",
+             "2000", "--layers", str(tmp_path), "--robots", "tripod,ur5")  # fmt: skip
+    assert r.returncode in (0, 1), r.stderr
+    ev = json.loads(r.stdout)["areas"]["ur5"]
+    assert "finer layer reused" in ev["source"] and ev["delta_mm"] == pytest.approx(80)
+    assert ev["voxels"] == fine.area_possible.count
+    assert [p.read_bytes() for p in files] == before
+    # in process: the same reuse; then a δ finer than the file's is computed and kept apart
+    monkeypatch.setattr(cpm, "_MEMO", {})
+    got = cpm.urdf_area(cell, i, delta=0.1, budget=2000, cache=tmp_path)
+    assert "finer layer reused" in got.source and got.area == fine.area_possible
+    new = cpm.urdf_area(cell, i, delta=0.07, budget=2000, cache=tmp_path)
+    assert "computed" in new.source and new.area.delta == pytest.approx(0.07)
+    assert [p.read_bytes() for p in files] == before
+    (own,) = tmp_path.glob("ur5_area_possible-*.npz")
+    assert str(own) in new.source
+    monkeypatch.setattr(cpm, "_MEMO", {})
+    again = cpm.urdf_area(cell, i, delta=0.07, budget=2000, cache=tmp_path)
+    assert again.source == str(own) and again.area == new.area
+    # a layer recognised as finer must be of this very chain
+    vox, meta = VoxelSet.load(files[2], return_metadata=True)
+    assert saved_options(chain, vox.delta, meta)["delta"] == pytest.approx(0.08)
+    panda = load_cell(f"{SCENES}/two_pandas.toml").cell.robots[0]
+    assert saved_options(panda, vox.delta, meta) is None
+    assert saved_options(chain, 0.1, meta) is None  # a δ other than the file's
