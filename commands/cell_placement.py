@@ -19,8 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robots", default=None, metavar="A,B",
                    help="two robots of a non-paper cell (default: every pair)")  # fmt: skip
     p.add_argument("--urdf-delta-mm", type=number("mm", 1.0, 200.0), default=20.0,
-                   help="δ [mm] of URDF robots' layers (default 20; cached as urdf-covering "
-                   "writes them)")  # fmt: skip
+                   help="δ [mm] of URDF robots' layers (default 20; an urdf-covering layer "
+                   "at this or a finer δ and budget is reused, never replaced)")  # fmt: skip
     p.add_argument("--area-delta-mm", type=number("mm", 1.0, 200.0), default=20.0,
                    help="δ [mm] of a tripod's (other than the paper's) or planar arm's area "
                    "computed for the placement (default 20; cached by parameter hash)")  # fmt: skip

@@ -520,12 +520,12 @@ def tripod_area(cell: Cell, index: int, layers_dir: Path | None = None, *,
                 delta: float | None = None, cache: Path | None = None,
                 write: bool = True) -> RobotArea:  # fmt: skip
     """The tripod's φ-swept certified area (frame 0 = its base frame, every φ of its range):
-    the paper's shipped ``tripod_area_swept`` layer (δ 5 mm) when the tripod's parameters
-    equal the paper scene's and that layer is current; else the same layer computed for the
-    robot's own parameters and joint ranges (:func:`coverings.layers.compute_layers` on a
-    scene holding this tripod, δ = ``delta`` or :data:`DEFAULT_AREA_DELTA`), cached in
-    ``cache`` by the hash of the tripod and covering parameters and the covering algorithm's
-    version."""
+    the paper's shipped ``tripod_area_swept`` layer (δ 5 mm) when the tripod's and its
+    turntable's parameters equal the paper scene's and that layer is current (its hash covers
+    both, :data:`coverings.store.LAYERS`); else the same layer computed for the robot's own
+    parameters and joint ranges (:func:`coverings.layers.compute_layers` on a scene holding
+    this tripod, δ = ``delta`` or :data:`DEFAULT_AREA_DELTA`), cached in ``cache`` by the hash
+    of the tripod, turntable and covering parameters and the covering algorithm's version."""
     from kinematics.config import load_scene
     from kinematics.interference import check_batch
     from kinematics.model import CellModel
