@@ -46,6 +46,9 @@ PAPER_RATE = 1e6  # positions/s, paper Section 8
 PREFILTER_MARGIN = 1e-3  # m: a pair is skipped when its sphere bound exceeds this
 BAND = 1e-12  # m (= 1e-9 mm): verdicts this close to touching are not counted
 CHUNK = 10_000  # configurations per worker task
+#: check_batch on 2 cores of the AVX-512 host where issue 15's 5·10⁶ positions/s were set
+TARGET_HOST_RATE = 1.03e7
+TARGET_RATIO = 5e6 / TARGET_HOST_RATE
 
 
 def random_configurations(rng: np.random.Generator, n: int, serial) -> np.ndarray:
@@ -498,9 +501,21 @@ def print_any_cell(rows, agree, n: int, n_scene: int, w: int) -> None:
           f"paper cell N = {n:,} (the configurations above), scenes N = {n_scene:,}; load "
           f"average {load_average()}")  # fmt: skip
     print(f"  {'':<{w - 2}} {'positions/s':>12} {'pairs':>6} {'vs check_batch':>15}")
+    base = {}  # threads label -> check_batch rate on the paper cell
     for name, rate, ref, pairs in rows:
+        label = name.rsplit(", ", 1)[-1]
+        if name.startswith("paper cell, check_batch"):
+            base[label] = rate
+        elif not name.startswith("paper cell") and label in base:
+            ref = base[label]  # a scene against check_batch on the paper cell, same threads
         ratio = f"{rate / ref:14.2f}x" if ref else ""
         print(f"  {name:<{w - 2}} {rate:12.4g} {pairs:6d} {ratio:>15}")
+    ur5 = [(n.rsplit(", ", 1)[-1], r) for n, r, _, _ in rows if n.startswith("tripod_ur5")]
+    for label, rate in ur5:
+        if label != "threads=1" and label in base:
+            print(f"  issue 15 asks 5e6 positions/s on tripod_ur5 where check_batch ran "
+                  f"{TARGET_HOST_RATE:.3g} on 2 cores (ratio {TARGET_RATIO:.2f}); here "
+                  f"tripod_ur5 / check_batch ({label}) = {rate / base[label]:.2f}")  # fmt: skip
     print(f"  paper cell, 200,000 configurations: verdict disagreements with check_batch "
           f"{agree[0]}, largest clearance difference {agree[1] * 1e3:.2g} mm")  # fmt: skip
 
