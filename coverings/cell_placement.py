@@ -451,7 +451,7 @@ def _stored_urdf_area(chain, cache: Path, own: Path | None, key: str, delta: flo
         if meta.get("hash") == key and meta.get("kind", "area_possible") == "area_possible":
             return vox, str(p)
         opts = saved_options(chain, vox.delta, meta) if p == layer else None
-        if (opts is not None and meta.get("kind") == "area_possible"
+        if (opts is not None and meta.get("kind") == "area_possible" and opts["area"]
                 and opts["delta"] <= delta and opts["target"] <= 2.0 * delta
                 and opts["budget"] >= budget):  # fmt: skip
             return vox, (

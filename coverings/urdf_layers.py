@@ -491,6 +491,7 @@ def urdf_layers(
         "n_random": n_random,
         "n_area_configs": n_area_configs,
         "seed": seed,
+        "area": area,
         "seconds_paving": round(t_pave, 3),
         "seconds": round(time.perf_counter() - t0, 3),
         "workspace_possible": ws_possible.count,
@@ -513,11 +514,13 @@ KINDS = ("workspace_possible", "workspace_certain", "area_possible", "area_certa
 def options_hash(chain: UrdfChain, delta: float, *, target: float | None = None,
                  tool: str | None = None, budget: int = DEFAULT_BUDGET, revolve: bool = True,
                  centred: bool = False, n_random: int = 100_000, n_area_configs: int = 50_000,
-                 seed: int = 0) -> str:  # fmt: skip
+                 seed: int = 0, area: bool = True) -> str:  # fmt: skip
     """SHA-256 of everything the layers of ``urdf_layers(chain, delta, ...)`` depend on: the
     chain (tree, origins, axes, joint ranges, capsule axes), δ, the target width, the tool, the
-    budget, the revolution shortcut, the certain sets' sample counts and seed, and the
-    algorithm (the defaults of :func:`urdf_layers`)."""
+    budget, the revolution shortcut, the certain sets' sample counts and seed, whether the
+    area was computed (``area=False`` leaves the area sets empty: another hash; the hash of
+    the default is that of files written before the flag was recorded), and the algorithm
+    (the defaults of :func:`urdf_layers`)."""
     h = hashlib.sha256(ALGORITHM.encode())
     lo, hi = chain.limits()
     for a in (chain.parent, chain.origin, chain.jtype, chain.axis, chain.qidx, chain.mult,
@@ -528,6 +531,8 @@ def options_hash(chain: UrdfChain, delta: float, *, target: float | None = None,
     tool_name = chain.body_names[_tool_index(chain, tool)]
     opts = [budget, revolve, n_random, n_area_configs, seed, centred]
     h.update(json.dumps([float(delta), target, tool_name, *opts]).encode())
+    if not area:
+        h.update(b"area=False")
     return h.hexdigest()
 
 
@@ -538,7 +543,7 @@ def layers_hash(chain: UrdfChain, lay: UrdfLayers) -> str:
                         budget=st["budget"], revolve=st["revolve"],
                         centred=st.get("centred", False),
                         n_random=st["n_random"], n_area_configs=st["n_area_configs"],
-                        seed=st["seed"])  # fmt: skip
+                        seed=st["seed"], area=st.get("area", True))  # fmt: skip
 
 
 def saved_options(chain: UrdfChain, delta: float, meta: dict[str, Any]) -> dict[str, Any] | None:
@@ -557,6 +562,7 @@ def saved_options(chain: UrdfChain, delta: float, meta: dict[str, Any]) -> dict[
             "n_random": int(st["n_random"]),
             "n_area_configs": int(st["n_area_configs"]),
             "seed": int(st["seed"]),
+            "area": bool(st.get("area", True)),
         }
         key = options_hash(chain, float(delta), **opts)
     except (KeyError, TypeError, ValueError, AttributeError):

@@ -35,6 +35,8 @@ _CHUNK = 64  # configurations per vectorised chunk
 _BLOCKS = 64  # parallel work items (≥ threads, for load balance)
 #: [m] slack on the pruning bounds of :func:`pair_chunk` (covers their rounding)
 PRUNE_MARGIN = 1e-9
+#: largest |R Rᵀ - I| of a mount or box pose accepted as a rotation (rtol 0)
+ROTATION_TOL = 1e-12
 #: What :func:`pair_chunk` does with a capsule pair (its ``plan``, from :func:`plan_pairs`):
 #: test its ball bound and compute it only if needed; compute it first (a lead pair);
 #: compute it without a test (needed in most chunks, so the test would cost more).
@@ -231,12 +233,14 @@ def pair_chunk(
             LIM[i] = min(LIM[i], math.sqrt(Q[0, i]) - rsum)
     for i in range(_CHUNK):
         LIM[i] = max(LIM[i], 0.0) + PRUNE_MARGIN
-    if n_lead > 0:
+    if n_lead > 0:  # from D itself (A may hold a rigid link's nominal length)
         for L in range(n_links):
             for i in range(_CHUNK):
-                H[L, i] = 0.5 * math.sqrt(A[L, i]) + radii[L]
-                for j in range(3):
-                    M[L, j, i] = P[L, j, i] + 0.5 * D[L, j, i]
+                dx, dy, dz = D[L, 0, i], D[L, 1, i], D[L, 2, i]
+                H[L, i] = 0.5 * math.sqrt(dx * dx + dy * dy + dz * dz) + radii[L]
+                M[L, 0, i] = P[L, 0, i] + 0.5 * dx
+                M[L, 1, i] = P[L, 1, i] + 0.5 * dy
+                M[L, 2, i] = P[L, 2, i] + 0.5 * dz
     for p in range(n_cap):
         code = plan[p]
         if code == PLAN_LEAD:
@@ -409,6 +413,12 @@ def check_capsules(
         poses = np.ascontiguousarray(np.asarray(box_poses, dtype=np.float64))
         if poses.shape != (n, bx.shape[0], 3, 4):
             raise ValueError(f"box_poses: expected ({n}, {bx.shape[0]}, 3, 4), got {poses.shape}")
+        if not np.isfinite(poses).all():
+            raise ValueError("box_poses: contain NaN or infinite values")
+        err, det = rotation_error(poses[..., :3])
+        if poses.size and (err.max() > ROTATION_TOL or det.min() <= 0):
+            raise ValueError(f"box_poses: not rotations (|R Rᵀ - I| up to {err.max():.2g}, "
+                             f"allowed {ROTATION_TOL:g}; det > 0)")  # fmt: skip
     rsum, pclass = radius_classes(r, cp)
     if plan is None:
         plan = np.full(cp.shape[0], PLAN_ALWAYS, dtype=np.int8)
@@ -489,6 +499,15 @@ def _capsule_clearances(segs: np.ndarray, radii: np.ndarray, cap_pairs: np.ndarr
     out = np.empty((segs.shape[0], cap_pairs.shape[0]))
     _clearance_kernel(np.ascontiguousarray(segs), radii, cap_pairs, out)
     return out
+
+
+def rotation_error(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(max |R Rᵀ - I| (...,), det R (...,)) of rotation matrices r (..., 3, 3). The pruning
+    bounds of :func:`pair_chunk` hold for rotations; mounts and box poses within
+    ROTATION_TOL of one change them by far less than PRUNE_MARGIN."""
+    r = np.asarray(r, dtype=np.float64)
+    err = np.abs(r @ np.swapaxes(r, -1, -2) - np.eye(3)).max(axis=(-1, -2))
+    return err, np.linalg.det(r)
 
 
 def mask_words(n_pairs: int) -> int:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .capsule_kernel import CapsuleResult
+from .capsule_kernel import ROTATION_TOL, CapsuleResult, rotation_error
 from .cell_kernel import CellData, check_cell, pack_cell, pair_details
 from .pairs import AllowedPair, PairTable, derive_pairs
 from .params import Box, ConfigError, Scene
@@ -70,8 +70,11 @@ class Cell:
             m = np.asarray(m, dtype=np.float64)
             if m.shape != (3, 4) or not np.isfinite(m).all():
                 raise ConfigError(f"robots[{r.name}].mount: expected a finite (3, 4) pose")
-            if not np.allclose(m[:, :3] @ m[:, :3].T, np.eye(3), atol=1e-9):
-                raise ConfigError(f"robots[{r.name}].mount: not a rotation")
+            err, det = rotation_error(m[:, :3])
+            if not (err <= ROTATION_TOL and det > 0):
+                raise ConfigError(f"robots[{r.name}].mount: not a rotation (|R Rᵀ - I| = "
+                                  f"{float(err):.2g}, allowed {ROTATION_TOL:g}; det = "
+                                  f"{float(det):.6g}, must be > 0)")  # fmt: skip
         object.__setattr__(self, "pairs", derive_pairs(self.robots, self.obstacles,
                                                        self.allowed_pairs))  # fmt: skip
 

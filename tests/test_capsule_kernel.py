@@ -204,3 +204,16 @@ def test_bad_plan_is_refused():
         check_capsules(segs, radii, cap_pairs, plan=np.full(len(cap_pairs), 3))
     with pytest.raises(ValueError, match="plan"):
         check_capsules(segs, radii, cap_pairs, plan=np.zeros(2))
+
+
+def test_box_poses_that_are_not_rotations_are_refused():
+    rng = np.random.default_rng(9)
+    segs, radii, cap_pairs, box_pairs, boxes, poses = _random_cell(rng, 10, oriented=True)
+    bad = poses.copy()
+    bad[3, 1, :, :3] *= 1 - 4e-6
+    with pytest.raises(ValueError, match="box_poses: not rotations"):
+        check_capsules(segs, radii, cap_pairs, box_pairs, boxes, bad)
+    bad = poses.copy()
+    bad[0, 0, 2, :3] *= -1  # a mirror
+    with pytest.raises(ValueError, match="box_poses: not rotations"):
+        check_capsules(segs, radii, cap_pairs, box_pairs, boxes, bad)

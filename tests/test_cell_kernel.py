@@ -125,6 +125,20 @@ def test_nonfinite_and_wrong_shape_are_refused():
         cell.check(q[:, :9])
 
 
+@pytest.mark.parametrize("rot", [np.eye(3) * (1 + 4e-6), np.diag([1.0, 1.0, -1.0]),
+                                 np.eye(3) + 1e-9 * np.ones((3, 3))])  # fmt: skip
+def test_a_mount_that_is_not_a_rotation_is_refused(rot):
+    """Scaled, sheared or mirrored mounts are refused (the pair loop's bounds assume
+    rotations; a 4e-6 scale once passed a relative tolerance)."""
+    from kinematics.params import ConfigError
+
+    base = Cell.from_scene(load_scene())
+    m = np.hstack([rot, np.zeros((3, 1))])
+    with pytest.raises(ConfigError, match=r"mount: not a rotation"):
+        Cell(base.robots, (base.mounts[0], m))
+    Cell(base.robots, (base.mounts[0], mount_pose((0.1, 0.2, 0.3), (1.0, -2.0, 3.0))))
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     pos=st.tuples(*[st.floats(-1.0, 1.0)] * 3),

@@ -154,6 +154,16 @@ def test_fitted_capsules_contain_their_geometry(tree):
         assert lc.gap > 0
 
 
+def test_a_non_unit_axis_is_refused(tree):
+    from dataclasses import replace
+
+    k = int(np.flatnonzero(tree.jtype != uc.FIXED)[0])
+    axis = tree.axis.copy()
+    axis[k] *= 2.0
+    with pytest.raises(ConfigError, match="not a unit vector"):
+        replace(tree, axis=axis)
+
+
 def test_input_shapes(tree):
     assert tree.link_segments(np.zeros(3)).shape == (1, 5, 2, 3)
     with pytest.raises(ValueError, match=r"shape \(N, 3\)"):

@@ -219,9 +219,29 @@ def test_hash_covers_the_options_that_change_the_sets(planar, planar_layers):
     from coverings.urdf_layers import layers_hash
 
     key = layers_hash(planar, planar_layers)
-    for k, v in (("revolve", not planar_layers.stats["revolve"]), ("seed", 1), ("n_random", 7)):
+    for k, v in (("revolve", not planar_layers.stats["revolve"]), ("seed", 1), ("n_random", 7),
+                 ("area", False)):  # fmt: skip
         other = replace(planar_layers, stats={**planar_layers.stats, k: v})
         assert layers_hash(planar, other) != key, k
+    # files written before the area flag was recorded keep their hash (area computed)
+    old = {k: v for k, v in planar_layers.stats.items() if k != "area"}
+    assert layers_hash(planar, replace(planar_layers, stats=old)) == key
+
+
+def test_layers_without_area_are_never_taken_for_an_area(planar, tmp_path):
+    """``area=False`` leaves the area sets empty: their files carry another hash, and
+    ``saved_options`` reports it, so a placement cannot reuse them as an outer area."""
+    from coverings.urdf_layers import layers_hash, save_urdf_layers, saved_options
+    from coverings.voxels import VoxelSet
+
+    lay = urdf_layers(planar, 0.04, n_random=2000, n_area_configs=500, area=False)
+    assert lay.area_possible.count == 0 and lay.stats["area"] is False
+    full = urdf_layers(planar, 0.04, n_random=2000, n_area_configs=500)
+    assert layers_hash(planar, lay) != layers_hash(planar, full)
+    p = [q for q in save_urdf_layers(planar, lay, tmp_path) if q.name.endswith("area_possible.npz")]
+    vox, meta = VoxelSet.load(p[0], return_metadata=True)
+    opts = saved_options(planar, vox.delta, meta)
+    assert opts is not None and opts["area"] is False
 
 
 def test_centred_layers_stay_outer(planar):

@@ -268,6 +268,14 @@ class UrdfChain:
     cap_body: np.ndarray = field(repr=False)  # (n_links,) body index of each capsule
     cap_ends: np.ndarray = field(repr=False)  # (n_links, 2, 3) axis ends in the body frame
 
+    def __post_init__(self) -> None:
+        moving = self.jtype != FIXED
+        norm = np.linalg.norm(self.axis[moving], axis=1)
+        if not (np.abs(norm - 1.0) <= 1e-12).all():  # also NaN
+            k = int(np.flatnonzero(moving)[np.argmax(~(np.abs(norm - 1.0) <= 1e-12))])
+            raise ConfigError(f"{self.name}: joint {self.body_joint[k]!r} axis "
+                              f"{self.axis[k].tolist()} is not a unit vector")  # fmt: skip
+
     @property
     def link_names(self) -> tuple[str, ...]:
         return tuple(c.link for c in self.capsules)
