@@ -29,7 +29,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .segments import closest_parameters, inverse_or_zero, segment_box, segment_segment
+from .segments import closest_parameters, inverse_or_zero, segment_box, segment_distances
 
 _CHUNK = 64  # configurations per vectorised chunk
 _BLOCKS = 64  # parallel work items (≥ threads, for load balance)
@@ -130,14 +130,21 @@ def _check_block(
             P, D, A, IA, radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, BP,
             moving, Q, bd2, bp2, best, bestp, msk, H, M, LIM, BW,
         )  # fmt: skip
-        for i in range(m):
-            hit = False
-            for w in range(words):
-                mask[i0 + i, w] = msk[w, i]
-                hit = hit or msk[w, i] != 0
-            collide[i0 + i] = hit
-            clear[i0 + i] = best[i]
-            pair[i0 + i] = bestp[i]
+        store_chunk(i0, m, msk, best, bestp, collide, mask, clear, pair)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def store_chunk(i0, m, msk, best, bestp, collide, mask, clear, pair):
+    """The first m lanes of a chunk's results (:func:`pair_chunk`) into rows i0.. of the
+    outputs collide (N,), mask (N, W), clear (N,), pair (N,)."""
+    for i in range(m):
+        hit = False
+        for w in range(mask.shape[1]):
+            mask[i0 + i, w] = msk[w, i]
+            hit = hit or msk[w, i] != 0
+        collide[i0 + i] = hit
+        clear[i0 + i] = best[i]
+        pair[i0 + i] = bestp[i]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -480,25 +487,13 @@ def plan_pairs(segments, radii, cap_pairs, clear) -> np.ndarray:
     return plan
 
 
-@njit(cache=True, error_model="numpy")
-def _clearance_kernel(segs, radii, cap_pairs, out):
-    for n in range(segs.shape[0]):
-        for p in range(cap_pairs.shape[0]):
-            a = cap_pairs[p, 0]
-            b = cap_pairs[p, 1]
-            s = segs[n]
-            d, _, _ = segment_segment(
-                (s[a, 0, 0], s[a, 0, 1], s[a, 0, 2]), (s[a, 1, 0], s[a, 1, 1], s[a, 1, 2]),
-                (s[b, 0, 0], s[b, 0, 1], s[b, 0, 2]), (s[b, 1, 0], s[b, 1, 1], s[b, 1, 2]),
-            )  # fmt: skip
-            out[n, p] = d - radii[a] - radii[b]
-
-
 def _capsule_clearances(segs: np.ndarray, radii: np.ndarray, cap_pairs: np.ndarray) -> np.ndarray:
-    """Every capsule pair's clearance (N, P) [m], one configuration at a time."""
-    out = np.empty((segs.shape[0], cap_pairs.shape[0]))
-    _clearance_kernel(np.ascontiguousarray(segs), radii, cap_pairs, out)
-    return out
+    """Every capsule pair's clearance (N, P) [m] (:func:`kinematics.segments.segment_distances`)."""
+    a, b = cap_pairs[:, 0], cap_pairs[:, 1]
+    n, n_cap = segs.shape[0], cap_pairs.shape[0]
+    d, _, _ = segment_distances(*(x.reshape(n * n_cap, 3) for x in (
+        segs[:, a, 0], segs[:, a, 1], segs[:, b, 0], segs[:, b, 1])))  # fmt: skip
+    return d.reshape(n, n_cap) - radii[a] - radii[b]
 
 
 def rotation_error(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -49,6 +49,7 @@ from .capsule_kernel import (
     pair_chunk,
     plan_pairs,
     radius_classes,
+    store_chunk,
 )
 from .robots.urdf_chain import FIXED, REVOLUTE, apply, compose, origin_tuple, slide_z, turn_z
 from .segments import inverse_or_zero, segment_box, segment_segment
@@ -452,14 +453,7 @@ def _cell_block(
             P, D, A, IA, radii, cap_pairs, pclass, class_rsum, plan, box_pairs, boxes, BP,
             moving, Q, bd2, bp2, best, bestp, msk, H, M, LIM, BW,
         )  # fmt: skip
-        for i in range(m):
-            hit = False
-            for w in range(words):
-                mask[i0 + i, w] = msk[w, i]
-                hit = hit or msk[w, i] != 0
-            collide[i0 + i] = hit
-            clear[i0 + i] = best[i]
-            pair[i0 + i] = bestp[i]
+        store_chunk(i0, m, msk, best, bestp, collide, mask, clear, pair)
 
 
 def _validate(data: CellData, q, names: tuple[str, ...]) -> np.ndarray:
